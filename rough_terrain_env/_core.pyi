@@ -21,6 +21,8 @@ def override_params_json(params: str, overrides: str) -> str: ...
 import numpy as np  # noqa: E402 (section-local import, see the section markers)
 from numpy.typing import NDArray  # noqa: E402
 
+# (penetration, point, normal) of a wheel's contact patch: the mean depth of its slices, the
+# depth-weighted point and normal (see WheelContact in terrain.py).
 _Contact = tuple[float, tuple[float, float, float], tuple[float, float, float]]
 
 class Heightfield:

@@ -59,13 +59,20 @@ Vec3 = tuple[float, float, float]
 
 @dataclass(frozen=True)
 class WheelContact:
-    """Contact of a wheel (a disc of radius r and width w) with the surface.
+    """Contact patch of a wheel (a disc of radius r and width w) with the surface.
+
+    The wheel is cut into N parallel vertical slices across its width (one when the width is
+    0), each a spring of stiffness k/N for the tire stiffness k; slice j reaches p_j into the
+    surface at the point P_j along the normal n_j (see ``contact.rs``). The patch aggregates
+    them, continuously as slices enter or leave contact.
 
     Attributes:
-        penetration: Depth of the deepest slice of the wheel into the surface along the
-            normal, m (> 0).
-        point: Contact point (world), m.
-        normal: Unit normal (world), from the contact point toward the wheel centre.
+        penetration: Mean depth (1/N)·Σ max(p_j, 0), m (> 0): the tire force is k times this,
+            so level ground gives the depth itself and a feature under one edge a third of it
+            (N = 3).
+        point: Contact point (world), m: Σ p_j·P_j / Σ p_j.
+        normal: Unit normal (world), normalize(Σ p_j·n_j), out of the surface (toward the
+            wheel centre when that is above it).
     """
 
     penetration: float
@@ -168,10 +175,11 @@ class _SurfaceQueries:
             axle: Unit spin-axis direction (world); axle +y (left) gives heading +x.
             radius: Wheel radius, m.
             width: Wheel width, m.
-            slices: Vertical sections across the width (odd, >= 3).
+            slices: Vertical sections across the width (odd, >= 3); a wheel of width 0 (a
+                chassis point) is one section through its centre.
 
         Returns:
-            The deepest slice's contact (see ``contact.rs`` for the model).
+            The contact patch of the slices (see :class:`WheelContact` and ``contact.rs``).
         """
         c = self._inner.wheel_contact(
             tuple(float(v) for v in centre), tuple(float(v) for v in axle), radius, width, slices

@@ -327,3 +327,34 @@ def test_record_video_writes_an_episode(tmp_path) -> None:
     env.close()
     videos = list(tmp_path.glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
+def test_validation_obstacle_on_fractal_ground() -> None:
+    # The bump 2.4 m ahead of the front wheels is beyond the scan's reach (1.6 m ahead of the
+    # CG): on flat ground the scan reads 0, on fractal ground it sees the roughness.
+    far = {"obstacle_range": 2.4}
+    flat = gym.make("RoughTerrain/Bump-v0").unwrapped
+    obs, _ = flat.reset(seed=3, options=far)
+    assert np.abs(obs[27:]).max() == 0.0
+    env = gym.make("RoughTerrain/Bump-v0", terrain={"ground": "fractal"}).unwrapped
+    obs, _ = env.reset(seed=3, options=far)
+    assert np.abs(obs[27:]).max() > 1e-4
+    while True:
+        *_, term, trunc, info = env.step(np.array([0.45, 0.0], np.float32))
+        if term or trunc:
+            break
+    assert info["end_reason"] in {"cleared", "chassis_strike", "rollover", "stuck", "spin"}
+
+
+def test_divergence_truncates_with_the_reason_in_info() -> None:
+    # A tire 1000x too stiff for a 4 ms step: RK4 blows up within the first control step.
+    env = gym.make(
+        "RoughTerrain/Bump-v0",
+        physics_dt=0.004,
+        params={"tire.stiffness": 6.0e6},
+        config={"settle_time": 0.0},
+    )
+    obs, _ = env.reset(seed=0)
+    obs, r, term, trunc, info = env.step(np.array([0.5, 0.0], np.float32))
+    assert trunc and not term and info["end_reason"] == "diverged"
+    assert "diverged" in info["divergence"] and np.isfinite(obs).all() and math.isfinite(r)

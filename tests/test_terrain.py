@@ -166,6 +166,7 @@ def test_estimator_closed_forms() -> None:
 
 def test_obstacles_have_exact_walls_and_default_sizes() -> None:
     sizes = T.default_obstacle_sizes()
+    # The 1-inch board of params.rs (BumpParams), 89 mm along the path.
     assert sizes["bump"] == {"height": 0.025, "length": 0.089}
     t = T.bump(1.0).with_ramp(2.0).with_ditch(4.0)
     assert [o[0] for o in t.obstacles] == ["bump", "ramp", "ditch"]
@@ -222,3 +223,58 @@ def test_wheel_contact_closed_forms() -> None:
     assert c is not None
     assert math.isclose(c.penetration, R - 0.05, abs_tol=1e-12)
     np.testing.assert_allclose(c.normal, n, atol=1e-12)
+
+
+def test_wheel_contact_patch_on_a_laterally_tilted_plane() -> None:
+    """Horizontal axle across a side slope: the mean of the slices' depths and their
+    depth-weighted feet, each slice at c + t_j·lateral with t_j in {-W/2, 0, W/2}."""
+    g = (0.15, 0.22)
+    plane = T.Terrain.plane(0.01, g)
+    n = np.array([-g[0], -g[1], 1.0]) / math.sqrt(1 + g[0] ** 2 + g[1] ** 2)
+    lateral = np.array([0.0, 1.0, 0.0])  # heading +x; the slope rises along +y too
+    for perp in (0.05, R - 0.002):
+        centre = np.array([0.4, 0.3, 0.01 + g[0] * 0.4 + g[1] * 0.3]) + perp * n
+        depths, feet = [], []
+        for t in (-W / 2, 0.0, W / 2):
+            cj = centre + t * lateral
+            d = (cj[2] - (0.01 + g[0] * cj[0] + g[1] * cj[1])) * n[2]
+            depths.append(R - d)
+            feet.append(cj - d * n)
+        p = np.maximum(np.array(depths), 0.0)
+        c = plane.wheel_contact(tuple(centre), tuple(lateral), R, W)
+        assert c is not None
+        assert math.isclose(c.penetration, p.sum() / 3, abs_tol=1e-12)
+        point = (p[:, None] * np.array(feet)).sum(0) / p.sum()
+        np.testing.assert_allclose(c.point, point, atol=1e-12)
+        np.testing.assert_allclose(c.normal, n, atol=1e-12)
+        if perp == 0.05:
+            # Every slice touches: the mean depth is the centre's.
+            assert math.isclose(c.penetration, R - perp, abs_tol=1e-12)
+        else:
+            assert p[0] == 0.0  # the downhill edge is off the ground
+
+
+def test_wheel_contact_is_continuous_as_the_axle_rolls_through_level() -> None:
+    flat = T.flat()
+    zc = R - 0.002
+    points = []
+    for th in np.linspace(-1e-3, 1e-3, 201):
+        c = flat.wheel_contact((0.0, 0.0, zc), (0.0, math.cos(th), math.sin(th)), R, W)
+        assert c is not None
+        assert math.isclose(c.penetration, R - zc, abs_tol=1e-15)
+        # -sin θ cos θ W² / (6 (R - zc)) to the side: no jump between the edges.
+        side = -math.sin(th) * math.cos(th) * W**2 / (6 * (R - zc))
+        assert math.isclose(c.point[1], side, abs_tol=1e-12)
+        points.append(c.point[1])
+    assert np.max(np.abs(np.diff(points))) < 1e-4
+
+
+def test_chassis_point_of_width_zero() -> None:
+    step = T.bump(1.0, 5.0, 0.03)
+    dx, zc, r = 0.003, 0.032, 0.005
+    c = step.wheel_contact((1.0 - dx, 0.0, zc), (0, 1, 0), r, 0.0)
+    assert c is not None
+    dist = math.hypot(dx, zc - 0.03)
+    assert math.isclose(c.penetration, r - dist, abs_tol=1e-12)
+    np.testing.assert_allclose(c.point, (1.0, 0.0, 0.03), atol=1e-12)
+    assert step.wheel_contact((0.5, 0.0, r + 1e-6), (0, 1, 0), r, 0.0) is None

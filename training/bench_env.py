@@ -5,8 +5,8 @@ control rate, and Python's share of the vector step time. A benchmark, not a tes
     python training/bench_env.py --task all --json
 
 Measured, per task:
-- ``single``: ``gymnasium.make(ID).unwrapped.step`` with random actions (resets excluded from
-  the time; their cost shows in the vector figure);
+- ``single``: ``gymnasium.make(ID).unwrapped`` stepped with random actions, reset at episode
+  ends (resets included, as in the vector figure);
 - ``vector``: :class:`~rough_terrain_env.envs.vector.RoughTerrainVectorEnv` with N
   sub-environments (``venv.step``: copies, info dicts and autoresets included);
 - Python's share: the fraction of each step's wall time spent outside the Rust call, timed
@@ -52,31 +52,37 @@ class _TimedCore:
         self.seconds += time.perf_counter() - t0
         return out
 
+    def reset(self, *args: Any) -> Any:
+        t0 = time.perf_counter()
+        out = self._core.reset(*args)
+        self.seconds += time.perf_counter() - t0
+        return out
+
     def __getattr__(self, name: str) -> Any:
         return getattr(self._core, name)
 
 
 def bench_single(env_id: str, steps: int) -> dict[str, float]:
-    """Steps per second of one environment through Gymnasium, and the share of its step time
-    spent outside the Rust call."""
-    env = gym.make(env_id).unwrapped
+    """Steps per second of one environment through Gymnasium (resets included), and the share
+    of the time spent outside the Rust calls."""
+    env: Any = gym.make(env_id).unwrapped
     timed = _TimedCore(env._core)
     env._core = timed
     rng = np.random.default_rng(0)
     acts = _actions(rng, (steps, 2))
     env.reset(seed=0)
-    t_step = 0.0
+    timed.seconds = 0.0
     episodes = 0
+    t0 = time.perf_counter()
     for a in acts:
-        t0 = time.perf_counter()
         *_, term, trunc, _ = env.step(a)
-        t_step += time.perf_counter() - t0
         if term or trunc:
             env.reset()
             episodes += 1
+    t_total = time.perf_counter() - t0
     return {
-        "single_steps_per_s": steps / t_step,
-        "single_python_share": 1.0 - timed.seconds / t_step,
+        "single_steps_per_s": steps / t_total,
+        "single_python_share": 1.0 - timed.seconds / t_total,
         "single_episodes": episodes,
     }
 
@@ -90,8 +96,8 @@ def bench_vector(task: str, num_envs: int, threads: int, iters: int) -> dict[str
     venv.reset(seed=0)
     for a in acts[: max(1, iters // 10)]:  # warm-up
         venv.step(a)
-    timed = _TimedCore(venv._core)
-    venv._core = timed
+    timed = _TimedCore(venv.core)
+    venv._core = timed  # type: ignore[assignment]
     ends = 0
     t0 = time.perf_counter()
     for a in acts:
@@ -130,7 +136,7 @@ def main() -> None:
     results: dict[str, Any] = {"physics": bench_physics(args.threads)}
     for env_id in ids:
         name = env_id.split("/")[-1]
-        env = gym.make(env_id).unwrapped
+        env: Any = gym.make(env_id).unwrapped
         substeps = round(env.control_dt / env.config["physics_dt"])
         row: dict[str, Any] = {"control_hz": 1.0 / env.control_dt, "substeps": substeps}
         row.update(bench_single(env_id, args.single_steps))

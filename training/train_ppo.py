@@ -78,7 +78,7 @@ def evaluate(args: argparse.Namespace, model_path: Path) -> dict[str, Any]:
     env.training = False
     env.norm_reward = False
     model = PPO.load(model_path, device="cpu")
-    obs = env.reset()
+    obs: Any = env.reset()
     ends: collections.Counter[str] = collections.Counter()
     returns: list[float] = []
     running = np.zeros(args.eval_envs)

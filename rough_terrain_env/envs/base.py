@@ -74,7 +74,7 @@ class RoughTerrainEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             :func:`~rough_terrain_env.envs.default_config`).
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 50}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 50}
     task: ClassVar[str] = ""
 
     def __init__(
@@ -115,6 +115,7 @@ class RoughTerrainEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.config: dict[str, Any] = json.loads(self._core.config_json())
         low, high = self._core.observation_bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self._obs_shape: tuple[int] = (int(self._core.obs_dim),)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_names: tuple[str, ...] = tuple(self._core.observation_names())
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self._core.control_dt)}
@@ -145,7 +146,7 @@ class RoughTerrainEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if core_seed is None and not self._ever_seeded:
             core_seed = int(self.np_random.integers(0, 2**63))
         self._ever_seeded = True
-        obs = np.empty(self.observation_space.shape, dtype=np.float32)
+        obs = np.empty(self._obs_shape, dtype=np.float32)
         self._core.reset(obs, core_seed, options_json(options))
         info: dict[str, Any] = {"sample": self._core.sample()}
         info.update(self._status_info())
@@ -163,7 +164,7 @@ class RoughTerrainEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         a = np.asarray(action, dtype=np.float32)
         if a.shape != (2,):
             raise ValueError(f"action must have shape (2,) (drive, steering), got {a.shape}")
-        obs = np.empty(self.observation_space.shape, dtype=np.float32)
+        obs = np.empty(self._obs_shape, dtype=np.float32)
         reward, terminated, truncated, reason = self._core.step(a, obs)
         info = self._status_info()
         if self.render_mode is not None:
@@ -173,6 +174,7 @@ class RoughTerrainEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def _status_info(self) -> dict[str, Any]:
         terms = self._core.reward_terms().tolist()
         status = self._core.status()
+        assert status is not None, "status after a reset"
         info: dict[str, Any] = {
             "reward_terms": dict(zip(REWARD_TERMS, terms, strict=True)),
             "end_reason": status["end_reason"],

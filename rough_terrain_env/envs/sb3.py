@@ -87,15 +87,16 @@ class RoughTerrainSB3VecEnv(VecEnv):
             )
         if dones.any():
             final_obs = b.obs[dones].copy()
-            for k, i in enumerate(np.flatnonzero(dones)):
-                infos[i]["terminal_observation"] = final_obs[k]
-                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-                status = venv.status(int(i))
+            finished = [int(j) for j in np.flatnonzero(dones)]
+            for k, j in enumerate(finished):
+                infos[j]["terminal_observation"] = final_obs[k]
+                infos[j]["TimeLimit.truncated"] = bool(truncated[j] and not terminated[j])
+                status = venv.status(j)
                 if status and status["divergence"] is not None:
-                    infos[i]["divergence"] = status["divergence"]
+                    infos[j]["divergence"] = status["divergence"]
             venv.core.reset([None] * self.num_envs, None, dones, *b.args())
-            for i in np.flatnonzero(dones):
-                infos[i]["episode_sample"] = venv.sample(int(i))
+            for j in finished:
+                infos[j]["episode_sample"] = venv.sample(j)
         return b.obs.copy(), reward, dones, infos
 
     def close(self) -> None:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import gymnasium as gym
 import numpy as np
@@ -67,7 +67,7 @@ def seeds_for(seed: int | Sequence[int | None] | None, num_envs: int) -> list[in
         base = check_seed(int(seed))
         assert base is not None
         return [check_seed(base + i) for i in range(num_envs)]
-    seeds = list(seed)
+    seeds = list(cast(Sequence[int | None], seed))
     if len(seeds) != num_envs:
         raise ValueError(f"expected {num_envs} seeds, got {len(seeds)}")
     return [check_seed(s) for s in seeds]
@@ -218,7 +218,8 @@ class RoughTerrainVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], 
                 if self._renderer is not None:
                     self._renderer.new_episode()
             state = self._core.render_state(0)
-            self._trail.append((state["position"][0], state["position"][1]))
+            if state is not None:
+                self._trail.append((state["position"][0], state["position"][1]))
         b = self._buf
         info = self._info()
         if self.copy:
@@ -246,7 +247,8 @@ class RoughTerrainVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], 
         if diverged.any():
             reasons = np.full(n, None, dtype=object)
             for i in np.flatnonzero(diverged):
-                reasons[i] = self._core.status(int(i))["divergence"]
+                status = self._core.status(int(i))
+                reasons[i] = None if status is None else status["divergence"]
             info["divergence"] = reasons
             info["_divergence"] = diverged
         return info
@@ -261,7 +263,7 @@ class RoughTerrainVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], 
         result: dict[str, Any] | None = self._core.status(i)
         return result
 
-    def render(self) -> NDArray[np.uint8] | None:
+    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
         """A frame of sub-environment 0 (``render_mode="rgb_array"``)."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")

@@ -1,5 +1,7 @@
 //! Criterion benchmarks of the Magic Formula tire: one combined-slip evaluation (Fx, Fy, Mz),
-//! and the transient pair (forces and slip-state rate, `MagicFormula::transient`) that the vehicle calls per wheel per substep.
+//! and the transient pair (forces and slip-state rate, `MagicFormula::transient`) that the
+//! vehicle calls per wheel per derivative evaluation, below VXLOW (0.3 m/s: low-speed damping,
+//! the slowest path) and at speed (3 m/s).
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -19,21 +21,26 @@ fn tire(c: &mut Criterion) {
         b.iter(|| mf.evaluate(black_box(&input)))
     });
 
-    let vel = ContactVelocity {
-        vx: 0.3,
-        vsx: 0.02,
-        vsy: -0.01,
-    };
     let state = SlipState {
         kappa: -0.05,
         tan_alpha: 0.03,
     };
+    let slow = ContactVelocity {
+        vx: 0.3,
+        vsx: 0.02,
+        vsy: -0.01,
+    };
     c.bench_function("tire_transient_rate_and_forces", |b| {
-        b.iter(|| {
-            let s = black_box(&state);
-            let v = black_box(&vel);
-            mf.transient(s, 8.3, 0.02, v)
-        })
+        b.iter(|| mf.transient(black_box(&state), 8.3, 0.02, black_box(&slow)))
+    });
+
+    let fast = ContactVelocity {
+        vx: 3.0,
+        vsx: 0.15,
+        vsy: -0.09,
+    };
+    c.bench_function("tire_transient_rate_and_forces_at_speed", |b| {
+        b.iter(|| mf.transient(black_box(&state), 8.3, 0.02, black_box(&fast)))
     });
 }
 

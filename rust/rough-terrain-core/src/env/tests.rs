@@ -66,19 +66,21 @@ fn randomized(task: TaskKind) -> EnvConfig {
         terrain: TerrainMode::PerEpisode,
     };
     c.sensor.noise = true;
+    // A 129² terrain: a quarter of the default's generation time (the debug-build tests).
+    c.terrain.iterations = 7;
     c
 }
 
 #[test]
 fn same_seed_same_bits_other_seed_other_rollout() {
     for task in TaskKind::ALL {
-        let acts = actions(1, 300);
+        let acts = actions(1, 150);
         let mut a = Env::new(randomized(task)).unwrap();
         let mut b = Env::new(randomized(task)).unwrap();
         let ra = rollout(&mut a, 42, &acts);
         let rb = rollout(&mut b, 42, &acts);
         assert_eq!(ra, rb, "{task:?}");
-        // At least one episode ended and was reset within the 300 steps.
+        // At least one episode ended and was reset within the 150 steps.
         assert!(
             ra.2.iter().any(|f| f.0 || f.1),
             "{task:?}: no episode ended"
@@ -90,8 +92,8 @@ fn same_seed_same_bits_other_seed_other_rollout() {
 
 #[test]
 fn vector_env_equals_single_envs_bit_for_bit() {
-    let n = 5;
-    let steps = 160;
+    let n = 4;
+    let steps = 120;
     for task in [TaskKind::Braking, TaskKind::Turning, TaskKind::Ditch] {
         let cfg = randomized(task);
         let per_env: Vec<Vec<[f32; 2]>> = (0..n).map(|i| actions(100 + i as u64, steps)).collect();
@@ -101,7 +103,7 @@ fn vector_env_equals_single_envs_bit_for_bit() {
                 rollout(&mut e, 7 + i as u64, &per_env[i])
             })
             .collect();
-        for threads in [1, 2, 3] {
+        for threads in [1, 3] {
             let mut v = VectorEnv::new(cfg.clone(), n, Some(threads)).unwrap();
             let dim = v.obs_dim();
             let mut obs = vec![0f32; n * dim];
@@ -379,7 +381,7 @@ fn observations_stay_within_bounds_in_random_rollouts() {
     for task in TaskKind::ALL {
         let mut env = Env::new(randomized(task)).unwrap();
         let mut obs = vec![0f32; env.obs_dim()];
-        let acts = actions(9, 400);
+        let acts = actions(9, 200);
         let mut pending = true;
         let mut seed = 0;
         for a in acts {

@@ -136,7 +136,8 @@ impl WheelProbe {
         // a x z_up = (a_y, -a_x, 0).
         let norm = (axle.y * axle.y + axle.x * axle.x).sqrt();
         let heading = if norm > 1e-9 {
-            Vector3::new(axle.y / norm, -axle.x / norm, 0.0)
+            let inv = 1.0 / norm;
+            Vector3::new(axle.y * inv, -axle.x * inv, 0.0)
         } else {
             Vector3::x()
         };
@@ -391,30 +392,172 @@ mod tests {
                 "psi {psi}: {:?}",
                 c.normal
             );
-            // The point is the foot of the perpendicular from the deepest slice's centre (all
-            // slices tie here): on the plane, within half the width of the wheel's own foot.
-            assert!(near(c.point.z, plane(c.point.x, c.point.y), 1e-12));
-            let offset = c.point - (centre - n_plane * perp);
+            // Every slice has the same depth, so the point is the mean of their feet: the foot
+            // of the perpendicular from the wheel centre.
             assert!(
-                near_v(offset, axle * offset.dot(&axle), 1e-12) && offset.norm() <= W / 2.0 + 1e-12
+                near_v(c.point, centre - n_plane * perp, 1e-12),
+                "psi {psi}: {:?}",
+                c.point
             );
-            // Horizontal axle on the side slope: each of the three slices (edges and middle)
-            // sits at its own distance d_j from the plane; the patch is their mean depth.
-            let expected = [-0.5, 0.0, 0.5]
-                .iter()
-                .map(|f| {
-                    let c_j = centre + lat * (f * W);
-                    (R - (c_j.z - plane(c_j.x, c_j.y)) * n_plane.z).max(0.0)
-                })
-                .sum::<f64>()
-                / 3.0;
-            let c = p.contact(&t, centre, lat, R, W).unwrap();
+        }
+    }
+
+    /// The patch of `slices` slices of a wheel with a horizontal axle on the plane
+    /// z = z0 + g·(x, y), from each slice's own closed form: slice j at c + t_j·ℓ sits e_j above
+    /// the plane vertically, so its perpendicular distance is d_j = e_j·n_z, its depth
+    /// p_j = r - d_j, its foot P_j = c_j - d_j·n (n the plane normal).
+    fn tilted_plane_patch(
+        plane: impl Fn(f64, f64) -> f64,
+        n: Vector3<f64>,
+        centre: Vector3<f64>,
+        lat: Vector3<f64>,
+        slices: usize,
+    ) -> Option<(f64, Vector3<f64>)> {
+        let (mut sum_p, mut sum_pp) = (0.0, Vector3::zeros());
+        for k in 0..slices {
+            let t = W * (k as f64 / (slices - 1) as f64 - 0.5);
+            let cj = centre + lat * t;
+            let d = (cj.z - plane(cj.x, cj.y)) * n.z;
+            let pj = R - d;
+            if pj > 0.0 {
+                sum_p += pj;
+                sum_pp += (cj - n * d) * pj;
+            }
+        }
+        (sum_p > 0.0).then(|| (sum_p / slices as f64, sum_pp / sum_p))
+    }
+
+    #[test]
+    fn patch_on_a_laterally_tilted_plane_has_the_closed_form() {
+        let (gx, gy) = (0.21, -0.13);
+        let t = Terrain::plane(0.02, [gx, gy]).unwrap();
+        let plane = |x: f64, y: f64| 0.02 + gx * x + gy * y;
+        let n_plane = Vector3::new(-gx, -gy, 1.0).normalize();
+        let mut partial = 0;
+        for slices in [3, 5] {
+            let mut p = WheelProbe::new(slices).unwrap();
+            for psi in [0.0f64, 0.7, 2.0, -2.6, 4.0] {
+                let h = Vector3::new(psi.cos(), psi.sin(), 0.0);
+                let lat = Vector3::new(-h.y, h.x, 0.0);
+                let m_l = gx * lat.x + gy * lat.y;
+                // Deep (every slice touches) and shallow (the downhill edge is off the ground).
+                for perp in [0.05, R - 0.003] {
+                    let centre = Vector3::new(0.3, -0.4, plane(0.3, -0.4)) + n_plane * perp;
+                    let c = p.contact(&t, centre, lat, R, W).unwrap();
+                    let (pen, point) = tilted_plane_patch(plane, n_plane, centre, lat, slices)
+                        .expect("in contact");
+                    assert!(near(c.penetration, pen, 1e-12), "psi {psi} perp {perp}");
+                    assert!(near_v(c.point, point, 1e-12), "psi {psi}: {:?}", c.point);
+                    assert!(near_v(c.normal, n_plane, 1e-12));
+                    // All slices in contact: the mean depth is the centre slice's, and the
+                    // feet foot + t_j·(ℓ + μ·n) (μ = m_l·n_z, the slices' distances falling by
+                    // t_j·μ) weighted by p_j = p + t_j·μ average to
+                    // foot + (ℓ + μ·n)·μ·Σt²/(N·p).
+                    let e = (centre.z - plane(centre.x, centre.y)) * n_plane.z;
+                    let mu = m_l * n_plane.z;
+                    let edge_depth = R - e - (W / 2.0) * mu.abs();
+                    if edge_depth > 0.0 {
+                        assert!(near(c.penetration, R - e, 1e-12));
+                        let sum_t2: f64 = (0..slices)
+                            .map(|k| (W * (k as f64 / (slices - 1) as f64 - 0.5)).powi(2))
+                            .sum();
+                        let shift = mu * sum_t2 / (slices as f64 * (R - e));
+                        let foot = centre - n_plane * e;
+                        let want = foot + (lat + n_plane * mu) * shift;
+                        assert!(near_v(c.point, want, 1e-12), "psi {psi}");
+                    } else {
+                        partial += 1;
+                        // The lifted edge's negative depth no longer offsets the uphill one.
+                        assert!(c.penetration > R - e);
+                    }
+                }
+            }
+        }
+        assert!(partial >= 5, "{partial}");
+    }
+
+    #[test]
+    fn patch_is_continuous_as_the_axle_tilts_through_level() {
+        // Flat ground, centre 2 mm low, axle rolled by θ about the heading (+x). With all three
+        // slices down the depth is R - zc for every θ and the point sits
+        // -sin θ·cos θ·W²/(6(R - zc)) to the side; from sin θ = 0.002/(W/2) an edge lifts off.
+        // A deepest-slice rule jumps W/2 to either side as θ crosses 0.
+        let t = Terrain::flat();
+        let mut p = WheelProbe::default();
+        let zc = R - 0.002;
+        let centre = Vector3::new(0.4, 0.2, zc);
+        let at = |p: &mut WheelProbe, th: f64| {
+            p.contact(&t, centre, Vector3::new(0.0, th.cos(), th.sin()), R, W)
+                .unwrap()
+        };
+        let step = 1e-4;
+        let mut prev = at(&mut p, -0.1);
+        let mut lifted = 0;
+        for k in 1..=2000 {
+            let th = -0.1 + k as f64 * step;
+            let c = at(&mut p, th);
+            assert!(near_v(c.normal, Vector3::z(), 1e-15), "θ {th}");
+            assert!(near(c.point.z, 0.0, 1e-15) && near(c.point.x, centre.x, 1e-15));
+            // No jumps: changes of O(Δθ).
             assert!(
-                near(c.penetration, expected, 1e-12),
-                "psi {psi}: {} vs {expected}",
-                c.penetration
+                (c.penetration - prev.penetration).abs() <= 0.02 * step,
+                "θ {th}"
             );
-            assert!(near_v(c.normal, n_plane, 1e-12));
+            assert!((c.point - prev.point).norm() <= 1.0 * step, "θ {th}");
+            if (W / 2.0) * th.sin().abs() < 0.002 {
+                assert!(near(c.penetration, R - zc, 1e-15), "θ {th}");
+                let side = -th.sin() * th.cos() * W * W / (6.0 * (R - zc));
+                assert!(near(c.point.y - centre.y, side, 1e-12), "θ {th}");
+            } else {
+                // The lower edge is off: (1/3)·(p_mid + p_high).
+                lifted += 1;
+                let pen = (2.0 * (R - zc) + (W / 2.0) * th.sin().abs()) / 3.0;
+                assert!(near(c.penetration, pen, 1e-15), "θ {th}");
+            }
+            prev = c;
+        }
+        assert!(lifted > 500, "{lifted}");
+        // Through level itself: the point stays under the centre.
+        for th in [-1e-9, 0.0, 1e-9] {
+            let c = at(&mut p, th);
+            assert!((c.point.y - centre.y).abs() < 1e-9, "θ {th}: {:?}", c.point);
+        }
+    }
+
+    #[test]
+    fn chassis_point_of_width_zero_is_one_slice() {
+        // A 5 mm sphere (width 0): one section through its centre, whatever the probe's slice
+        // count, with the single-slice closed forms.
+        const RP: f64 = 0.005;
+        let (h, xe) = (0.03, 1.0);
+        let step = Terrain::flat().with_obstacle(Obstacle::bump(xe, 5.0, h).unwrap());
+        let (dx, zc) = (0.003, h + 0.002);
+        let centre = Vector3::new(xe - dx, 0.1, zc);
+        let dist = (dx * dx + (zc - h) * (zc - h)).sqrt();
+        for slices in [3, 7] {
+            let mut p = WheelProbe::new(slices).unwrap();
+            // Against the step's corner.
+            let c = p.contact(&step, centre, Vector3::y(), RP, 0.0).unwrap();
+            assert!(near(c.penetration, RP - dist, 1e-12), "{}", c.penetration);
+            assert!(near_v(c.point, Vector3::new(xe, 0.1, h), 1e-12));
+            let want = Vector3::new(-dx, 0.0, zc - h) / dist;
+            assert!(near_v(c.normal, want, 1e-12));
+            // On a slope with the axle horizontal: the perpendicular distance of the centre
+            // (no width, so no lateral averaging).
+            let (gx, gy) = (0.1, 0.25);
+            let plane = Terrain::plane(0.0, [gx, gy]).unwrap();
+            let n = Vector3::new(-gx, -gy, 1.0).normalize();
+            let centre = Vector3::new(0.2, 0.3, 0.0) + n * 0.004;
+            let foot_z = gx * 0.2 + gy * 0.3;
+            let centre = centre + Vector3::z() * foot_z;
+            let c = p.contact(&plane, centre, Vector3::y(), RP, 0.0).unwrap();
+            assert!(near(c.penetration, RP - 0.004, 1e-12));
+            assert!(near_v(c.normal, n, 1e-12));
+            assert!(near_v(c.point, centre - n * 0.004, 1e-12));
+            // Out of reach.
+            assert!(p
+                .contact(&plane, centre + n * 0.0011, Vector3::y(), RP, 0.0)
+                .is_none());
         }
     }
 
@@ -444,7 +587,7 @@ mod tests {
             if R - best > 1e-4 {
                 let c = got.expect("in contact");
                 touched += 1;
-                // Chords within the section tolerance, plus the sampling error.
+                // The exact nearest point; the tolerance covers the sampling's error.
                 assert!(
                     near(c.penetration, R - best, 2e-5),
                     "x {xc}: {} vs {}",

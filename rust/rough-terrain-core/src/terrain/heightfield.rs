@@ -21,7 +21,10 @@ use crate::error::{check_finite, check_positive, Result, SimError};
 /// Default largest gap between the bilinear surface and the chords of its section, m.
 ///
 /// 10 µm: under a hundredth of the robot's 1.3 mm static tire deflection (7.6 N at 6000 N/m),
-/// so the chords change the tire force by under 1 %.
+/// so a contact computed on the chords would change the tire force by under 1 %. The wheel
+/// contact does not use the chords: [`Surface::section_closest`] finds the exact nearest point
+/// of the bilinear surface, so the tolerance only shapes the polyline of [`Surface::section`]
+/// (plots, inspection, and the default `section_closest` of other surfaces).
 pub const DEFAULT_SECTION_TOLERANCE: f64 = 1e-5;
 
 /// Largest grid side accepted, points (so that index arithmetic in f64 stays exact).
@@ -272,11 +275,6 @@ impl Heightfield {
         (z, [gx, gy])
     }
 
-    #[cfg(test)]
-    pub(crate) fn block_slope_dbg(&self) -> &[f64] {
-        &self.block_slope
-    }
-
     /// A bound on the slope |∇z| over the box [lo, hi] (world x, y; outside the grid the
     /// clamped surface is no steeper than the edge cells).
     #[inline]
@@ -479,7 +477,7 @@ impl Heightfield {
         let (i, j) = ((w0[0] as i64).min(ci), (w0[1] as i64).min(cj));
         let centre = self.cell_line(i, j, w0, dw);
         let h0 = zc - centre.z0;
-        if !(h0 > 0.0) {
+        if h0.is_nan() || h0 <= 0.0 {
             return None;
         }
         // Every point nearer than h₀ lies within |s| < 2·h₀·G (nearest::nearest_on_heightfield);
@@ -504,7 +502,9 @@ impl Heightfield {
         };
         let (xa, xb) = span(centre.a0, dw[0], inv[0]);
         let (ya, yb) = span(centre.b0, dw[1], inv[1]);
-        let (sa, sb) = (xa.max(ya).max(-cut), xb.min(yb).min(cut));
+        // (The centre cell is searched whole, within reach, so that it need not wait for the
+        // slope bound; the walk beyond it stops at the cut.)
+        let (sa, sb) = (xa.max(ya).max(-reach), xb.min(yb).min(reach));
         if let Some(p) = piece_nearest(&centre.piece(sa, sb), zc, best) {
             best = p.d2;
             win = Some((p, centre));

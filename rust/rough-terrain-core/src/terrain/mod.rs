@@ -11,10 +11,14 @@
 //! - [`estimate`]: the variogram estimator of D.
 //! - [`obstacles`]: the validation obstacles (bump, ramp, ditch) on flat or fractal ground
 //!   ([`Terrain`]), with exact vertical walls.
-//! - [`contact`]: a wheel of radius r and width w against any [`Surface`] ([`WheelProbe`]).
+//! - [`contact`]: a wheel of radius r and width w against any [`Surface`] ([`WheelProbe`]):
+//!   the contact patch of parallel slices, each a spring of a share of the tire stiffness.
 //!
-//! Sections ([`Surface::section`]) are what the contact works on: every kink of the surface
-//! (grid-line crossings, obstacle edges) is a point, and walls are point pairs at the same s.
+//! Vertical sections are what the contact works on. [`Surface::section`] cuts one into a
+//! polyline: every kink of the surface (grid-line crossings, obstacle edges) is a point, and
+//! walls are point pairs at the same s. [`Surface::section_closest`] finds the section's point
+//! nearest to a wheel slice's centre; for heightfields and obstacles it is exact (the nearest
+//! point of each bilinear piece and wall, no chords) and visits only the cells within reach.
 
 /// The vector type of the contact API (re-exported so that users need not depend on nalgebra).
 pub use nalgebra::Vector3;

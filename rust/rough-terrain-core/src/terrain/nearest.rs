@@ -9,19 +9,30 @@
 //!
 //! g'(t) = 1 + z'² + 2c·(z - z_c) = α + 6ck·t + 6c²·t², α = 1 + k² + 2c·(z_m - z_c),
 //!
-//! an upward parabola in t. Where g' > 0, f is convex and has one minimum: regula falsi between
-//! the ends (exact when z is linear), then Chebyshev's third-order steps on g (a cubic)
-//! safeguarded by bisection, until the position's error is under 3e-8 m; the distance, being
-//! stationary there, is then exact to about 1e-13 m. One step nearly always suffices. g' can only be negative between the two
-//! roots t = (-k ± √(k² - 2α/3)) / (2c), where the surface curves upward more tightly than the
-//! circle about (0, z_c) (a valley narrower than the wheel); there f is concave and its minimum
-//! lies at that stretch's ends, which the convex stretches on either side (or the piece's ends)
-//! supply. So every piece gives its exact nearest point: no chords, no tolerance. A cheap
-//! bound on f(s) decides the common case (f convex on the whole piece) without the roots.
+//! an upward parabola in t.
+//!
+//! - A straight piece (c = 0, every piece of a plane or an obstacle's top) has the foot of the
+//!   perpendicular, clamped to its ends, in closed form.
+//! - Where g' > 0, f is convex and has one minimum: one Chebyshev step (third order) from the
+//!   piece's point nearest s = 0, then, if its error bound asks for it, chord steps with the
+//!   same slope, and a bracketed regula-falsi / Chebyshev / bisection search as the fallback;
+//!   the search ends when the position's error is under 3e-8 m, so the distance, stationary
+//!   there, is exact to about 1e-13 m. A cheap bound (g' >= 1 + 2c·(z - z_c) over the piece's
+//!   height range) decides this common case without solving for the roots below.
+//! - g' can only be negative between the roots t = (-k ± √(k² - 2α/3)) / (2c), where the
+//!   surface curves upward more tightly than the circle about (0, z_c) (a valley narrower than
+//!   the wheel); there f is concave and its minimum lies at that stretch's ends, which the
+//!   convex stretches on either side (or the piece's ends) supply.
+//!
+//! So every piece gives its exact nearest point: no chords, no tolerance (the section
+//! tolerance only shapes the polyline of [`super::Surface::section`]).
 //!
 //! Pieces and walls whose bounding box is no nearer than the best so far are skipped before any
-//! division: the chord bounds the quadratic within c·L²/4 (L the piece's length). The search
-//! starts from a bound (the wheel radius): pieces farther than it are never refined.
+//! division: the chord bounds the quadratic within c·L²/4 (L the piece's length), a cell's
+//! interpolant lies below its highest corner. The search starts from a bound (the wheel
+//! radius), and on a heightfield from the point under the centre, which with a bound G on the
+//! slope confines every nearer point to |s| < 2·h₀·G ([`nearest_on_heightfield`]): a wheel
+//! resting on gentle ground looks at the one or two cells under it.
 
 use super::heightfield::Heightfield;
 use super::obstacles::Obstacle;
@@ -75,24 +86,35 @@ impl Quad {
         if g_hi <= 0.0 {
             return (hi, z_hi, zp_hi);
         }
-        // g increases from g_lo < 0 to g_hi > 0. A Newton step from t_ref (exact when c = 0),
-        // then chord steps with the same slope: g is a cubic, nearly linear over a piece.
+        // g increases from g_lo < 0 to g_hi > 0. A Chebyshev step from t_ref (third order;
+        // exact when c = 0), then chord steps with the same slope if needed: g is a cubic,
+        // nearly linear over a piece.
         let mut t = t_ref.clamp(lo, hi);
-        let (mut g, gp, _, _) = self.g(t, zc);
+        let (mut g, gp, _, zp) = self.g(t, zc);
+        if g < 0.0 {
+            lo = t;
+        } else if g > 0.0 {
+            hi = t;
+        } else {
+            return self.at(t, zc);
+        }
         let inv = 1.0 / gp;
+        let newton = g * inv;
+        // A = g''/2g' with g'' = 6c·z'; B = g'''/6g' with g''' = 12c². Chebyshev's error after
+        // the step is about (2A² - B)·δ³; bounded here with a margin.
+        let a = 3.0 * self.c * zp * inv;
+        let delta = newton * (1.0 + newton * a);
+        let next = t - delta;
+        if !(next > lo && next < hi) {
+            return self.min_bracketed(zc, lo, hi);
+        }
+        t = next;
+        let k3 = 4.0 * (2.0 * a * a + 2.0 * self.c * self.c * inv);
+        let ad = delta.abs();
+        if k3 * ad * ad * ad <= STEP_EPS {
+            return self.at(t, zc);
+        }
         for _ in 0..CHORD_ITER {
-            if g < 0.0 {
-                lo = t;
-            } else if g > 0.0 {
-                hi = t;
-            } else {
-                break;
-            }
-            let next = t - g * inv;
-            if !(next > lo && next < hi) {
-                return self.min_bracketed(zc, lo, hi);
-            }
-            t = next;
             let (g_t, gp_t, z, zp) = self.g(t, zc);
             g = g_t;
             // The error of t is |g/g'(t)| <= |g|·inv / (1 - ρ), ρ = |1 - g'(t)·inv|.
@@ -100,12 +122,27 @@ impl Quad {
             if rho < 0.5 && (g * inv).abs() <= STEP_EPS * (1.0 - rho) {
                 return (t, z, zp);
             }
-        }
-        if g == 0.0 {
-            let (_, _, z, zp) = self.g(t, zc);
-            return (t, z, zp);
+            if g < 0.0 {
+                lo = t;
+            } else if g > 0.0 {
+                hi = t;
+            } else {
+                return (t, z, zp);
+            }
+            let next = t - g * inv;
+            if !(next > lo && next < hi) {
+                break;
+            }
+            t = next;
         }
         self.min_bracketed(zc, lo, hi)
+    }
+
+    /// (t, z, z') at t.
+    #[inline(always)]
+    fn at(&self, t: f64, zc: f64) -> (f64, f64, f64) {
+        let (_, _, z, zp) = self.g(t, zc);
+        (t, z, zp)
     }
 
     /// The root of g in [lo, hi] (g(lo) < 0 < g(hi), g increasing) by regula falsi, then
@@ -328,7 +365,7 @@ pub(crate) fn piece_nearest(p: &Piece, zc: f64, best: f64) -> Option<PiecePoint>
     };
     let gap_s = sa.max(-sb).max(0.0);
     let gap_z = (zlo - zc).max(zc - zhi).max(0.0);
-    if gap_s * gap_s + gap_z * gap_z >= best || !(len > 0.0) {
+    if gap_s * gap_s + gap_z * gap_z >= best || len.is_nan() || len <= 0.0 {
         return None;
     }
     let half = 0.5 * len;
@@ -360,6 +397,18 @@ pub(crate) fn piece_nearest(p: &Piece, zc: f64, best: f64) -> Option<PiecePoint>
             });
         }
     };
+    if c == 0.0 {
+        // A straight piece: the foot of the perpendicular, clamped to the piece (no division
+        // when it is level, as on flat ground and on an obstacle's top).
+        let t = if k == 0.0 {
+            -q.sm
+        } else {
+            -(q.sm + k * (q.zm - zc)) / (1.0 + k * k)
+        };
+        let t = t.clamp(-half, half);
+        offer((t, q.zm + k * t, k));
+        return out;
+    }
     // The piece's point nearest the slice centre (s = 0), about the midpoint.
     let t_ref = (-q.sm).clamp(-half, half);
     // g' >= 1 + 2c·(z - zc) > 0 over the box: convex on the whole piece.
@@ -368,7 +417,39 @@ pub(crate) fn piece_nearest(p: &Piece, zc: f64, best: f64) -> Option<PiecePoint>
         offer(q.min_convex(zc, -half, half, t_ref));
         return out;
     }
-    // g' < 0 between the roots of α + 6ck·t + 6c²·t²: split there.
+    split_nearest(&q, [sa, za, sb, zb], zc, best)
+}
+
+/// [`piece_nearest`] where the squared distance may be concave somewhere on the piece (a
+/// valley narrower than the circle): g' < 0 between the roots of α + 6ck·t + 6c²·t², so the
+/// piece is split there; the concave stretch's minimum lies at its ends.
+#[cold]
+#[inline(never)]
+fn split_nearest(q: &Quad, [sa, za, sb, zb]: [f64; 4], zc: f64, best: f64) -> Option<PiecePoint> {
+    let (k, c) = (q.k, q.c);
+    let half = 0.5 * (sb - sa);
+    let mut out: Option<PiecePoint> = None;
+    let mut best = best;
+    let mut offer = |(t, z, zp): (f64, f64, f64)| {
+        let (s, z) = if t <= -half {
+            (sa, za)
+        } else if t >= half {
+            (sb, zb)
+        } else {
+            (q.sm + t, z)
+        };
+        let d2 = s * s + (z - zc) * (z - zc);
+        if d2 < best {
+            best = d2;
+            out = Some(PiecePoint {
+                s,
+                z,
+                slope: zp,
+                d2,
+            });
+        }
+    };
+    let t_ref = (-q.sm).clamp(-half, half);
     let alpha = 1.0 + k * k + 2.0 * c * (q.zm - zc);
     let disc = k * k - alpha * (2.0 / 3.0);
     if disc <= 0.0 {
@@ -442,7 +523,7 @@ pub(crate) fn nearest_on_heightfield(
         return r;
     }
     let h0 = zc - hf.height_at(origin[0], origin[1]);
-    if !(h0 > 0.0) {
+    if h0.is_nan() || h0 <= 0.0 {
         return nearest_in(hf, &[], origin, dir, reach, zc, bound);
     }
     let (p0, p1) = (
@@ -563,103 +644,6 @@ fn polyline_height_at_zero(pts: &[[f64; 2]]) -> f64 {
 mod tests {
     use super::*;
 
-    #[test]
-    fn zz_piece() {
-        let mut pcs = Vec::new();
-        let mut st = 1u64;
-        let mut next = || {
-            st = st
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (st >> 11) as f64 / (1u64 << 53) as f64
-        };
-        for _ in 0..1024 {
-            let sa = -0.03 * next();
-            let sb = sa + 0.01 + 0.03 * next();
-            let (za, zb) = (0.01 * next(), 0.01 * next());
-            let c = 4.0 * (next() - 0.5);
-            pcs.push(Piece {
-                sa,
-                sb,
-                ga: za,
-                gb: zb,
-                c,
-                k: (zb - za) / (sb - sa),
-            });
-        }
-        let t0 = std::time::Instant::now();
-        let mut acc = 0.0;
-        for _ in 0..3000 {
-            for p in &pcs {
-                let mut n = Nearest::new(std::hint::black_box(0.061), 0.061);
-                Sink::piece(&mut n, true, *p);
-                acc += n.best;
-            }
-        }
-        println!(
-            "ZZ piece {:.1} ns/call acc {acc}",
-            t0.elapsed().as_nanos() as f64 / 3000.0 / 1024.0
-        );
-    }
-
-    #[test]
-    fn zz_time() {
-        use crate::terrain::*;
-        let hf = midpoint_displacement(8, 2.3, 8.0, 0.05, 1).unwrap();
-        let t = Terrain::on_heightfield(hf.clone());
-        let bump = Terrain::flat().with_obstacle(Obstacle::bump(1.0, 0.089, 0.038).unwrap());
-        let psi: f64 = 0.4;
-        let (hx, hy) = (psi.cos(), psi.sin());
-        let axle = Vector3::new(-hy, hx, 0.0);
-        let centres: Vec<Vector3<f64>> = (0..1024)
-            .map(|k| {
-                let s = 0.004 * k as f64;
-                let (x, y) = (1.0 + s * hx, 1.3 + s * hy);
-                Vector3::new(x, y, hf.height(x, y) + 0.061 - 0.003)
-            })
-            .collect();
-        let bw: Vec<Vector3<f64>> = (0..1024)
-            .map(|k| Vector3::new(0.9 + 0.3 * k as f64 / 1024.0, 0.0, 0.061 - 0.003))
-            .collect();
-        let mut p = WheelProbe::default();
-        let case = std::env::var("ZZ").unwrap_or_default();
-        let mut acc = 0.0;
-        let mut best = f64::INFINITY;
-        let mut tot = 0.0;
-        for _ in 0..3000 {
-            let t0 = std::time::Instant::now();
-            if case == "bump" {
-                for c in &bw {
-                    if let Some(k) =
-                        p.contact(&bump, std::hint::black_box(*c), Vector3::y(), 0.061, 0.066)
-                    {
-                        acc += k.penetration;
-                    }
-                }
-            } else if case == "fractal" {
-                for c in &centres {
-                    if let Some(k) = p.contact(&t, std::hint::black_box(*c), axle, 0.061, 0.066) {
-                        acc += k.penetration;
-                    }
-                }
-            } else if case == "point" {
-                for c in &centres {
-                    let c = Vector3::new(c.x, c.y, c.z - 0.061 + 0.003 + 0.005);
-                    if let Some(k) = p.contact(&t, std::hint::black_box(c), axle, 0.005, 0.0) {
-                        acc += k.penetration;
-                    }
-                }
-            }
-            let e = t0.elapsed().as_nanos() as f64 / 1024.0;
-            best = best.min(e);
-            tot += e;
-        }
-        println!(
-            "ZZ {case} {best:.1} min ns/call, mean {:.1} acc {acc}",
-            tot / 3000.0
-        );
-    }
-
     /// Brute force: dense sampling, then a golden-section polish around every local minimum
     /// of the samples.
     fn brute(sa: f64, za: f64, sb: f64, zb: f64, c: f64, zc: f64) -> f64 {
@@ -773,123 +757,5 @@ mod tests {
         Sink::piece(&mut n, false, piece(0.0, 0.02, 0.06, 0.02, 0.0));
         assert!(n.below());
         assert_eq!(n.result().unwrap().dist2, 0.0);
-    }
-}
-#[cfg(test)]
-mod zz_dbg {
-    #[test]
-    fn zz_slope() {
-        use crate::terrain::*;
-        let hf = midpoint_displacement(8, 2.3, 8.0, 0.05, 1).unwrap();
-        let mut gs: Vec<f64> = hf.block_slope_dbg().to_vec();
-        gs.sort_by(|a, b| a.partial_cmp(b).unwrap());
-        println!(
-            "ZZ blocks {} min {} med {} p90 {} max {}",
-            gs.len(),
-            gs[0],
-            gs[gs.len() / 2],
-            gs[gs.len() * 9 / 10],
-            gs[gs.len() - 1]
-        );
-    }
-}
-#[cfg(test)]
-mod zz_parts {
-    use crate::terrain::*;
-    #[test]
-    fn zz_parts() {
-        let hf = midpoint_displacement(8, 2.3, 8.0, 0.05, 1).unwrap();
-        let t = Terrain::on_heightfield(hf.clone());
-        let psi: f64 = 0.4;
-        let (hx, hy) = (psi.cos(), psi.sin());
-        let centres: Vec<Vector3<f64>> = (0..1024)
-            .map(|k| {
-                let s = 0.004 * k as f64;
-                let (x, y) = (1.0 + s * hx, 1.3 + s * hy);
-                Vector3::new(x, y, hf.height(x, y) + 0.061 - 0.003)
-            })
-            .collect();
-        struct Count(usize, f64);
-        impl crate::terrain::section::Sink for Count {
-            fn piece(&mut self, _f: bool, p: crate::terrain::section::Piece) {
-                self.0 += 1;
-                self.1 += p.gb;
-            }
-            fn wall(&mut self, _s: f64, _a: f64, _b: f64) {}
-            fn point(&mut self, _s: f64, _z: f64) {}
-        }
-        for cut in [0.01, 0.061] {
-            let mut best = f64::INFINITY;
-            let mut cnt = Count(0, 0.0);
-            for _ in 0..2000 {
-                let t0 = std::time::Instant::now();
-                for c in &centres {
-                    let c = std::hint::black_box(*c);
-                    crate::terrain::section::sweep_into(
-                        &hf,
-                        &[],
-                        [c.x, c.y],
-                        [hx, hy],
-                        -cut,
-                        cut,
-                        &mut cnt,
-                    );
-                }
-                best = best.min(t0.elapsed().as_nanos() as f64 / 1024.0);
-            }
-            println!(
-                "ZZ sweep cut {cut} {best:.1} ns pieces/call {}",
-                cnt.0 as f64 / 2000.0 / 1024.0
-            );
-        }
-        let cases: Vec<String> = std::env::var("ZP").map(|v| vec![v]).unwrap_or(vec![
-            "height".into(),
-            "hgrad".into(),
-            "closest_hf".into(),
-            "closest_terrain".into(),
-            "slope".into(),
-        ]);
-        for case in cases.iter().map(|s| s.as_str()) {
-            let mut best = f64::INFINITY;
-            let mut acc = 0.0;
-            let buf = std::cell::RefCell::new(Vec::new());
-            let f: Box<dyn Fn(Vector3<f64>) -> f64> = match case {
-                "height" => Box::new(|c: Vector3<f64>| hf.height_at(c.x, c.y)),
-                "hgrad" => Box::new(|c: Vector3<f64>| hf.height_gradient_at(c.x, c.y).1[0]),
-                "slope" => Box::new(|c: Vector3<f64>| {
-                    hf.slope_bound([c.x - 0.05, c.y - 0.05], [c.x + 0.05, c.y])
-                }),
-                "closest_hf" => Box::new(|c: Vector3<f64>| {
-                    hf.section_closest(
-                        [c.x, c.y],
-                        [hx, hy],
-                        0.061,
-                        c.z,
-                        0.061,
-                        &mut buf.borrow_mut(),
-                    )
-                    .map_or(0.0, |q| q.dist2)
-                }),
-                _ => Box::new(|c: Vector3<f64>| {
-                    t.section_closest(
-                        [c.x, c.y],
-                        [hx, hy],
-                        0.061,
-                        c.z,
-                        0.061,
-                        &mut buf.borrow_mut(),
-                    )
-                    .map_or(0.0, |q| q.dist2)
-                }),
-            };
-            for _ in 0..2000 {
-                let t0 = std::time::Instant::now();
-                for c in &centres {
-                    acc += f(std::hint::black_box(*c));
-                }
-                best = best.min(t0.elapsed().as_nanos() as f64 / 1024.0);
-            }
-            println!("ZZ {case} {best:.1} ns {acc}");
-        }
     }
 }

@@ -567,6 +567,84 @@ mod tests {
         assert_eq!(g, hf.height_gradient(0.7, 0.3).1);
     }
 
+    /// The default [`Surface::section_closest`] (the polyline's nearest point), through a
+    /// wrapper that does not override it.
+    struct Polyline<'a>(&'a Terrain);
+
+    impl Surface for Polyline<'_> {
+        fn height(&self, x: f64, y: f64) -> f64 {
+            self.0.height(x, y)
+        }
+        fn height_gradient(&self, x: f64, y: f64) -> (f64, [f64; 2]) {
+            self.0.height_gradient(x, y)
+        }
+        fn section(&self, o: [f64; 2], d: [f64; 2], s0: f64, s1: f64, out: &mut Vec<[f64; 2]>) {
+            self.0.section(o, d, s0, s1, out)
+        }
+    }
+
+    #[test]
+    fn nearest_points_among_walls_match_the_polyline() {
+        // Obstacles (some laterally limited) on flat and on fractal ground: the exact search
+        // against the nearest point of the section polyline, which holds every wall and edge
+        // exactly and the ground within its tolerance (exactly, on flat ground).
+        let hf = crate::terrain::midpoint_displacement(6, 2.3, 2.0, 0.03, 3).unwrap();
+        let tol = hf.section_tolerance();
+        let add = |t: Terrain| {
+            t.with_obstacle(Obstacle::bump(0.5, 0.089, 0.038).unwrap())
+                .with_obstacle(Obstacle::ramp(0.9, 0.3, 0.05).unwrap())
+                .with_obstacle(
+                    Obstacle::ditch(1.4, 0.15, 0.04)
+                        .unwrap()
+                        .with_lateral_extent(0.6, 1.2)
+                        .unwrap(),
+                )
+        };
+        let mut state = 5u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut buf = Vec::new();
+        for (t, tol) in [
+            (add(Terrain::flat()), 1e-12),
+            (add(Terrain::on_heightfield(hf)), tol),
+        ] {
+            let poly = Polyline(&t);
+            let mut touched = 0;
+            for _ in 0..3000 {
+                let o = [0.3 + 1.4 * next(), 0.3 + 1.4 * next()];
+                let psi = if next() < 0.5 {
+                    0.3 * (next() - 0.5)
+                } else {
+                    std::f64::consts::TAU * next()
+                };
+                let d = [psi.cos(), psi.sin()];
+                let zc = t.height(o[0], o[1]) - 0.01 + 0.08 * next();
+                let (r, bound) = (0.061, 0.061);
+                let got = t.section_closest(o, d, r, zc, bound, &mut buf);
+                let want = poly.section_closest(o, d, r, zc, bound, &mut buf);
+                match (got, want) {
+                    (Some(g), Some(w)) => {
+                        touched += 1;
+                        assert_eq!(g.below, w.below, "{o:?} {d:?} {zc}");
+                        let (dg, dw) = (g.dist2.sqrt(), w.dist2.sqrt());
+                        assert!((dg - dw).abs() <= tol * 1.001 + 1e-12, "{o:?} {d:?} {zc}");
+                    }
+                    (None, None) => {}
+                    // At the bound the two may differ by the tolerance.
+                    (g, w) => {
+                        let d = g.or(w).unwrap().dist2.sqrt();
+                        assert!((d - bound).abs() <= tol * 1.001 + 1e-12, "{o:?} {d:?}");
+                    }
+                }
+            }
+            assert!(touched > 1500, "{touched}");
+        }
+    }
+
     /// Points of the section at s (there may be two: a wall).
     fn at_s(pts: &[[f64; 2]], s: f64) -> Vec<f64> {
         pts.iter()

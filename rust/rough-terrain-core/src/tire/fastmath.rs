@@ -134,7 +134,8 @@ pub fn sin_cos_pi(theta: f64) -> (f64, f64) {
 /// docs); `f64::sin_cos` beyond and for non-finite x.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() <= REDUCTION_LIMIT) {
+    // Beyond the limit, and for ∞ and NaN.
+    if x.abs() > REDUCTION_LIMIT || x.is_nan() {
         return x.sin_cos();
     }
     let k = (x * FRAC_2_PI + ROUNDER) - ROUNDER;

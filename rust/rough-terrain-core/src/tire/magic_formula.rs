@@ -59,8 +59,10 @@
 //! [`super::fastmath`] (a few ulp from libm), which the compiler vectorises; libm evaluates
 //! such chains (atan → atan → sin) one call after the other. The weights' normalisations at
 //! zero slip of the other kind have small bounded arguments and come from polynomials fitted
-//! at construction (`EvenFit`, within 10⁻¹⁵). Its results are checked against the
-//! independent references of `tests/tire_reference.rs` and `tests/test_tire.py`.
+//! at construction (`EvenFit`, within 10⁻¹⁵). A `#[cfg(test)]` reference, the straightforward
+//! libm evaluation (`reference.rs`), checks the whole evaluator on dense grids (within
+//! 1.5·10⁻¹⁵ of max(|F|, Fz) for `evaluate`, 1.5·10⁻¹³ for `transient`); the independent
+//! references of `tests/tire_reference.rs` and `tests/test_tire.py` check the equations.
 
 use super::coefficients::Pac2002;
 use super::fastmath;
@@ -1132,6 +1134,78 @@ mod tests {
         }
     }
 
+    /// The textbook combined-slip weight cos(C atan(B s − E (B s − atan B s))) normalised at
+    /// s = SH, evaluated with libm, without the limit at 0.
+    fn textbook_weight(c: f64, b: f64, e: f64, s: f64, sh: f64) -> f64 {
+        let w = |s: f64| {
+            let bs = b * s;
+            (c * (bs - e * (bs - bs.atan())).atan()).cos()
+        };
+        w(s) / w(sh)
+    }
+
+    #[test]
+    fn locked_wheel_sliding_sideways_is_never_pushed_forwards() {
+        // κ = −1 (locked), α from 0 to 89.9°: G_xα of the sedan set (RCX1 = 1.2568 > 1) turns
+        // negative near 81°. Fx must then be 0, not propulsive; elsewhere it is G_xα·Fx0.
+        let mf = robot();
+        let c = mf.coefficients().clone();
+        let fz = 7.6;
+        let fx0 = mf.forces(fz, -1.0, 0.0, 0.0).fx;
+        assert!(fx0 < -0.69 * fz, "{fx0}");
+        let b = c.rbx1 * c.lxal / (1.0 + c.rbx2 * c.rbx2).sqrt();
+        let mut crossed = None;
+        for i in 0..=999 {
+            let alpha = 89.9f64.to_radians() * i as f64 / 999.0;
+            let g = textbook_weight(c.rcx1, b, c.rex1, alpha.tan() + c.rhx1, c.rhx1);
+            let fx = mf.forces(fz, -1.0, alpha, 0.0).fx;
+            assert!(
+                fx <= 0.0,
+                "alpha {alpha}: Fx {fx} pushes a locked wheel forwards"
+            );
+            if g > 0.0 {
+                assert!(
+                    (fx - g * fx0).abs() < 1e-9 * fz,
+                    "alpha {alpha}: {fx} vs {}",
+                    g * fx0
+                );
+            } else {
+                crossed.get_or_insert(alpha.to_degrees());
+                assert_eq!(fx, 0.0, "alpha {alpha}: G = {g}");
+            }
+        }
+        let crossed = crossed.expect("G_xα crosses zero for this set");
+        assert!((80.0..82.0).contains(&crossed), "{crossed}");
+    }
+
+    #[test]
+    fn side_force_weight_is_limited_at_zero_too() {
+        // G_yκ (RCY1 = 1.0719 > 1) turns negative beyond κ ≈ 1.1 at small α. Without the
+        // κ-induced side force, Fy then vanishes instead of pointing along the sliding.
+        let mut c = robot().coefficients().clone();
+        c.set("RVY1", 0.0).unwrap();
+        c.set("RVY3", 0.0).unwrap();
+        let mf = MagicFormula::new(c.clone()).unwrap();
+        let fz = c.fnomin;
+        let alpha: f64 = 0.05;
+        let fy0 = mf.forces(fz, 0.0, alpha, 0.0).fy;
+        let b = c.rby1 * c.lyka / (1.0 + (c.rby2 * (alpha.tan() - c.rby3)).powi(2)).sqrt();
+        let mut negative = 0;
+        for i in 0..=400 {
+            let kappa = -4.0 + 8.0 * i as f64 / 400.0;
+            let g = textbook_weight(c.rcy1, b, c.rey1, kappa + c.rhy1, c.rhy1);
+            let fy = mf.forces(fz, kappa, alpha, 0.0).fy;
+            assert!(fy * fy0 >= 0.0, "kappa {kappa}: Fy {fy} against Fy0 {fy0}");
+            if g > 0.0 {
+                assert!((fy - g * fy0).abs() < 1e-9 * fz, "kappa {kappa}");
+            } else {
+                negative += 1;
+                assert_eq!(fy, 0.0, "kappa {kappa}");
+            }
+        }
+        assert!(negative > 100, "{negative}");
+    }
+
     #[test]
     fn combined_mz_at_zero_kappa_is_pure_mz0() {
         // Mz0 = −t(α_t) Fy0 + Mzr(α_r), assembled here from the curve pieces.
@@ -1271,16 +1345,5 @@ mod tests {
                 y.slope_ratio(s)
             );
         }
-    }
-}
-#[cfg(test)]
-mod tmp_probe {
-    #[test]
-    fn probe_fits() {
-        let mf = super::MagicFormula::for_robot(&crate::RobotParams::default()).unwrap();
-        eprintln!(
-            "g0x {:?} g0y {:?} half {}",
-            mf.d.g0x, mf.d.g0y, mf.d.half_angle
-        );
     }
 }

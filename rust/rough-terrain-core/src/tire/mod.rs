@@ -39,6 +39,8 @@
 pub mod coefficients;
 pub mod fastmath;
 pub mod magic_formula;
+#[cfg(test)]
+mod reference;
 pub mod tir;
 pub mod transient;
 
