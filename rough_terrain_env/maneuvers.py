@@ -179,7 +179,8 @@ def braking(
     """Emergency braking (section 4.2.1): rear wheels locked from ``speed`` (m/s).
 
     Extra keyword arguments go to ``BrakingConfig`` (``settle_time``, ``stop_speed``,
-    ``max_time``, ``dt``, ``record_every``, ``start``, ``heading``).
+    ``max_time``, ``dt``, ``record_every``, ``start``, ``heading``, ``contact_update``:
+    ``"per_step"``, the default, or ``"every_evaluation"``).
     """
     text = case("braking", {"speed": speed, **config}, params=params, overrides=overrides,
                 terrain=terrain, effects=effects)
@@ -232,7 +233,7 @@ def traverse(
 ) -> TraverseResult:
     """Obstacle traversal (sections 3.2-3.5) from rest at approach ``speed`` (m/s).
 
-    Extra keyword arguments go to ``TraverseConfig`` (sensor stages, windows, ``dt``, ...).
+    Extra keyword arguments go to ``TraverseConfig`` (sensor stages, windows, ``dt``, ``contact_update``, ...).
     """
     cfg = {"speed": speed, "drive": drive, "seed": seed, "obstacle_x": 0.0, **config}
     text = case("traverse", cfg, params=params, overrides=overrides,

@@ -12,7 +12,7 @@ from scipy import stats
 
 from rough_terrain_env import _core, maneuvers
 from rough_terrain_env.analysis import batch, predict, sobol, uncertainty, validation
-from rough_terrain_env.analysis.batch import ManeuverModel, evaluate, factor_table
+from rough_terrain_env.analysis.batch import ManeuverModel, evaluate, factor_table, ray_runtime_env
 from rough_terrain_env.params import Params
 
 G = 9.81
@@ -129,16 +129,13 @@ def test_batch_rejects_bad_inputs():
 
 
 @pytest.mark.filterwarnings("ignore")
-@pytest.mark.skip(
-    reason="Ray workers started from a source checkout import the package from the source"
-    " tree, which has no compiled extension; to be fixed with a runtime_env"
-)
 def test_ray_backend_returns_identical_results(tmp_path):
     ray = pytest.importorskip("ray")
     model = _flat_braking()
     x = _rows(6)
     local = evaluate(model, x, chunk_size=2, progress=False)
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+             runtime_env=ray_runtime_env())
     try:
         remote = evaluate(model, x, chunk_size=2, backend="ray", out_dir=tmp_path,
                           progress=False)

@@ -50,6 +50,7 @@ __all__ = [
     "evaluate",
     "factor_table",
     "nominal_path",
+    "ray_runtime_env",
 ]
 
 #: Format of the chunk folder; part of the hash, so a change of format never mixes chunks.
@@ -434,6 +435,22 @@ def evaluate(
     return BatchResult(values, model.outputs, errors, time.perf_counter() - start, computed)
 
 
+def ray_runtime_env() -> dict[str, Any]:
+    """Ray ``runtime_env`` that ships this installed package, compiled extension included, to
+    every worker (``py_modules`` come first on the workers' ``sys.path``).
+
+    Without it a worker imports whatever ``rough_terrain_env`` its own path finds: on a node
+    without the package that fails, and a worker started from a source checkout (Ray puts the
+    driver's working directory on the path) finds the sources, which hold no compiled
+    ``_core``. Pass it to ``ray.init(runtime_env=...)`` when you start Ray yourself; the Ray
+    backend uses it when it starts Ray. The extension is built for this platform, so the
+    cluster's nodes must share it (the usual case; otherwise install the package on them).
+    """
+    import rough_terrain_env
+
+    return {"py_modules": [str(Path(rough_terrain_env.__file__).resolve().parent)]}
+
+
 def _run_on_ray(model: ManeuverModel, x: np.ndarray, s: np.ndarray,
                 bounds: list[tuple[int, int]], todo: list[int], threads: int | None,
                 address: str | None, finish: Callable[[int, np.ndarray, list[str]], None]) -> None:
@@ -444,7 +461,7 @@ def _run_on_ray(model: ManeuverModel, x: np.ndarray, s: np.ndarray,
             "backend `ray` needs Ray: pip install 'rough-terrain-env[cluster]'") from exc
     if not ray.is_initialized():
         ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                 configure_logging=False)
+                 configure_logging=False, runtime_env=ray_runtime_env())
     per_task = threads or 1
     task = ray.remote(num_cpus=per_task)(_run_chunk)
     model_ref = ray.put(model)

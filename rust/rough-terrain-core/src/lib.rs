@@ -14,7 +14,7 @@
 //! - [`vehicle`]: the 15-DOF equations of motion, integrator and [`vehicle::Simulator`];
 //! - [`maneuvers`]: braking, turning and obstacle traversal (chapters 3 and 4);
 //! - [`closed_form`]: the analytic stopping distance (Appendix B.2), derived again;
-//! - [`env`]: reinforcement-learning tasks, observations, domain randomisation, vector stepping;
+//! - [`env`](mod@env): reinforcement-learning tasks, observations, domain randomisation, vector stepping;
 //! - [`batch`]: many independent runs over all cores, in input order;
 //! - [`predict`]: maneuver outcome bands from a snapshot under parameter samples (the planner's
 //!   "trajectory band");

@@ -39,7 +39,9 @@ pub struct Throughput {
     pub terrain_bytes: usize,
 }
 
-fn reference_terrain() -> Result<Arc<Terrain>> {
+/// The reference terrain: MPD D = 2.3, 257 x 257 points over 8 m, 5 cm amplitude, seed 2024,
+/// starting 1 m behind and 4 m to the side of the origin.
+pub fn reference_terrain() -> Result<Arc<Terrain>> {
     let hf = midpoint_displacement(8, 2.3, 8.0, 0.05, 2024)?;
     let (nx, ny, d) = (hf.nx(), hf.ny(), hf.spacing());
     Ok(Arc::new(Terrain::on_heightfield(Heightfield::new(
@@ -51,7 +53,9 @@ fn reference_terrain() -> Result<Arc<Terrain>> {
     )?)))
 }
 
-fn simulator(terrain: Arc<Terrain>) -> Result<Simulator<Terrain>> {
+/// The reference robot on `terrain`: default parameters and effects, default step, at 3 m/s
+/// under the eq. 3.2 speed controller.
+pub fn reference_simulator(terrain: Arc<Terrain>) -> Result<Simulator<Terrain>> {
     let mut sim = Simulator::new(
         &RobotParams::default(),
         Effects::default(),
@@ -63,16 +67,22 @@ fn simulator(terrain: Arc<Terrain>) -> Result<Simulator<Terrain>> {
     Ok(sim)
 }
 
-/// Runs `steps` steps; restarts at the start line whenever the robot nears the terrain's end
-/// (so any step count stays on the fractal ground). Returns wall seconds.
+/// Step `k` of the reference workload: back to the start line every 1500 steps (so any step
+/// count stays on the fractal ground), a slow steering sweep, one integrator step.
+pub fn reference_step(sim: &mut Simulator<Terrain>, k: u64) -> Result<()> {
+    if k % 1500 == 0 && k > 0 {
+        sim.place(0.0, 0.0, 0.0, 3.0)?;
+    }
+    sim.set_steer(0.15 * (k as f64 * 2e-3).sin())?;
+    sim.step()?;
+    Ok(())
+}
+
+/// Runs `steps` steps of the reference workload. Returns wall seconds.
 fn run(sim: &mut Simulator<Terrain>, steps: u64) -> Result<f64> {
     let start = Instant::now();
     for k in 0..steps {
-        if k % 1500 == 0 && k > 0 {
-            sim.place(0.0, 0.0, 0.0, 3.0)?;
-        }
-        sim.set_steer(0.15 * (k as f64 * 2e-3).sin())?;
-        sim.step()?;
+        reference_step(sim, k)?;
     }
     Ok(start.elapsed().as_secs_f64())
 }
@@ -86,7 +96,7 @@ pub fn measure(steps: u64, threads: usize) -> Result<Throughput> {
         return Err(SimError::invalid("threads", threads, "must be >= 1"));
     }
     let terrain = reference_terrain()?;
-    let mut sim = simulator(terrain.clone())?;
+    let mut sim = reference_simulator(terrain.clone())?;
     run(&mut sim, steps.min(500))?; // warm caches
     let single = run(&mut sim, steps)?;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -95,7 +105,7 @@ pub fn measure(steps: u64, threads: usize) -> Result<Throughput> {
         .map_err(|e| SimError::invalid("threads", threads, e.to_string()))?;
     let wall = pool.install(|| -> Result<f64> {
         let mut sims: Vec<_> = (0..threads)
-            .map(|_| simulator(terrain.clone()))
+            .map(|_| reference_simulator(terrain.clone()))
             .collect::<Result<_>>()?;
         let start = Instant::now();
         sims.par_iter_mut()

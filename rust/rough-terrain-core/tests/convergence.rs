@@ -9,13 +9,14 @@
 use std::sync::Arc;
 
 use rough_terrain_core::maneuvers::traverse::{obstacle_terrain, TRAVERSE_DT};
+use rough_terrain_core::maneuvers::turning::path_error;
 use rough_terrain_core::maneuvers::{
-    braking, traverse, BrakingConfig, ObstacleKind, TraverseConfig,
+    braking, traverse, turning, BrakingConfig, ObstacleKind, TraverseConfig, TurningConfig,
 };
 use rough_terrain_core::params::{ObstacleParams, RobotParams};
 use rough_terrain_core::terrain::{midpoint_displacement, Heightfield, Terrain};
 use rough_terrain_core::vehicle::sim::DEFAULT_DT;
-use rough_terrain_core::vehicle::Effects;
+use rough_terrain_core::vehicle::{ContactUpdate, Effects};
 
 fn stopping_distance(terrain: Arc<Terrain>, dt: f64) -> f64 {
     let cfg = BrakingConfig {
@@ -71,4 +72,62 @@ fn halving_the_step_changes_the_metrics_by_under_half_a_percent() {
 
     let (a, b) = (bump_peak(TRAVERSE_DT), bump_peak(TRAVERSE_DT / 2.0));
     assert!((a / b - 1.0).abs() < 0.005, "bump peak {a} vs {b}");
+}
+
+fn rough_terrain() -> Arc<Terrain> {
+    let hf = midpoint_displacement(8, 2.3, 8.0, 0.05, 11).unwrap();
+    let (nx, ny, d) = (hf.nx(), hf.ny(), hf.spacing());
+    Arc::new(Terrain::on_heightfield(
+        Heightfield::new(nx, ny, d, [-1.0, -4.0], hf.into_heights()).unwrap(),
+    ))
+}
+
+#[test]
+fn replaying_the_contacts_within_a_step_changes_the_metrics_by_under_half_a_percent() {
+    // The default searches the contacts once per step and replays them at the later RK
+    // stages; the reference searches at every stage.
+    let run = |terrain: Arc<Terrain>, speed: f64, update: ContactUpdate| {
+        let cfg = BrakingConfig {
+            speed,
+            contact_update: update,
+            ..BrakingConfig::default()
+        };
+        braking(&RobotParams::default(), Effects::default(), terrain, &cfg)
+            .unwrap()
+            .stopping_distance
+    };
+    for (name, terrain) in [
+        ("flat", Arc::new(Terrain::flat())),
+        ("rough", rough_terrain()),
+    ] {
+        for speed in [2.0, 4.0] {
+            let a = run(terrain.clone(), speed, ContactUpdate::PerStep);
+            let b = run(terrain.clone(), speed, ContactUpdate::EveryEvaluation);
+            eprintln!("{name} {speed} m/s: per step {a}, every evaluation {b}");
+            assert!(
+                (a / b - 1.0).abs() < 0.005,
+                "{name} {speed} m/s: {a} vs {b}"
+            );
+        }
+    }
+    let turn = |update: ContactUpdate| {
+        let cfg = TurningConfig {
+            contact_update: update,
+            ..TurningConfig::default()
+        };
+        turning(
+            &RobotParams::default(),
+            Effects::default(),
+            rough_terrain(),
+            &cfg,
+        )
+        .unwrap()
+    };
+    let (a, b) = (
+        turn(ContactUpdate::PerStep),
+        turn(ContactUpdate::EveryEvaluation),
+    );
+    let e = path_error(&a.path_x, &a.path_y, &b.path_x, &b.path_y).unwrap();
+    eprintln!("turn on rough ground: path error between the two {e}");
+    assert!(e < 0.005, "{e}");
 }

@@ -11,7 +11,7 @@ use crate::error::{check_finite, check_positive, Result};
 use crate::maneuvers::history::History;
 use crate::params::RobotParams;
 use crate::terrain::Surface;
-use crate::vehicle::{Effects, Simulator};
+use crate::vehicle::{ContactUpdate, Effects, Simulator};
 
 /// Settings of one braking run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -32,6 +32,8 @@ pub struct BrakingConfig {
     pub max_time: f64,
     /// Integrator step, s.
     pub dt: f64,
+    /// How often the wheel contacts are searched within a step.
+    pub contact_update: ContactUpdate,
     /// Record a history row every this many steps (0: no history).
     pub record_every: usize,
 }
@@ -46,6 +48,7 @@ impl Default for BrakingConfig {
             stop_speed: 0.01,
             max_time: 10.0,
             dt: crate::vehicle::sim::DEFAULT_DT,
+            contact_update: ContactUpdate::default(),
             record_every: 0,
         }
     }
@@ -80,6 +83,7 @@ pub fn braking<S: Surface + ?Sized>(
     check_positive("max_time", cfg.max_time)?;
     crate::error::check_non_negative("settle_time", cfg.settle_time)?;
     let mut sim = Simulator::new(params, effects, terrain, cfg.dt)?;
+    sim.set_contact_update(cfg.contact_update);
     sim.place(cfg.start[0], cfg.start[1], cfg.heading, cfg.speed)?;
     sim.set_drive(DriveCommand::SpeedControl { v_des: cfg.speed })?;
     let settle_steps = (cfg.settle_time / cfg.dt).round() as u64;

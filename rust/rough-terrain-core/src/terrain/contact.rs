@@ -54,6 +54,21 @@
 //! - The section covers s in [-r, r]; where the surface's slope along the heading exceeds about
 //!   45° the foot of the perpendicular can leave it, and the distance is to the nearest end.
 //!
+//! # Within one integrator step: record and replay
+//!
+//! The exact search is most of the cost of a derivative evaluation, and an RK4 step makes four
+//! of them while a wheel moves a few millimetres. [`WheelProbe::contact_recorded`] searches and
+//! keeps, per slice, the element it found within r + margin: a face (the foot of a
+//! perpendicular on a piece) or an edge (a kink of the section: an obstacle's corner, a convex
+//! crease between heightfield cells). [`WheelProbe::contact_replayed`] re-evaluates the slices
+//! at a nearby pose against those elements: the face's tangent plane, the edge's ridge. At the
+//! recorded pose it equals the search to rounding; on planes and at corners it stays exact;
+//! on the fractal reference terrain a 3 mm displacement (1 ms at 3 m/s) moves the depth by
+//! 4.9 µm on average and 43 µm at worst, against a static tire deflection of about 1 mm (test
+//! `replay_error_on_fractal_terrain_is_small_and_shrinks_with_the_displacement`). The vehicle
+//! replays only away from obstacles' sharp edges ([`Surface::sharp_features_within`]), where a
+//! slice can switch to a new element within the step.
+//!
 //! [`WheelProbe::contact`] does not allocate (the probe's buffer serves only surfaces that use
 //! the default [`Surface::section_closest`]).
 
@@ -133,32 +148,102 @@ impl WheelProbe {
         radius: f64,
         width: f64,
     ) -> Option<WheelContact> {
-        // a x z_up = (a_y, -a_x, 0).
-        let norm = (axle.y * axle.y + axle.x * axle.x).sqrt();
-        let heading = if norm > 1e-9 {
-            let inv = 1.0 / norm;
-            Vector3::new(axle.y * inv, -axle.x * inv, 0.0)
+        self.search(surface, centre, axle, radius, width, 0.0, None)
+    }
+
+    /// [`WheelProbe::contact`], also recording in `features` the element of the surface each
+    /// slice found within `radius + margin` (m), for [`WheelProbe::contact_replayed`] while the
+    /// wheel stays within `margin` of here. At most [`MAX_RECORDED_SLICES`] slices.
+    #[allow(clippy::too_many_arguments)]
+    pub fn contact_recorded<S: Surface + ?Sized>(
+        &mut self,
+        surface: &S,
+        centre: Vector3<f64>,
+        axle: Vector3<f64>,
+        radius: f64,
+        width: f64,
+        margin: f64,
+        features: &mut PatchFeatures,
+    ) -> Option<WheelContact> {
+        self.search(surface, centre, axle, radius, width, margin, Some(features))
+    }
+
+    /// The patch from the elements recorded by [`WheelProbe::contact_recorded`], at a nearby
+    /// pose: each slice against the tangent plane of its face, or the ridge of its edge (a
+    /// kink of the section: an obstacle's corner, a convex crease of the heightfield). Exact
+    /// at the recorded pose; for a displacement δ its error is the surface's curvature times
+    /// δ²/2 on faces, and a slice's switch to another element (a valley narrower than the
+    /// wheel) waits for the next recording. Slices with nothing within reach stay off.
+    pub fn contact_replayed(
+        &self,
+        features: &PatchFeatures,
+        centre: Vector3<f64>,
+        axle: Vector3<f64>,
+        radius: f64,
+        width: f64,
+    ) -> Option<WheelContact> {
+        let (heading, _) = heading_of(axle);
+        let n = self.slice_count(width);
+        let mut patch = Patch::default();
+        for (k, f) in features.slices.iter().take(n).enumerate() {
+            let c = centre + axle * slice_offset(k, n, width);
+            let (normal, d) = match f.kind {
+                FeatureKind::Off => continue,
+                FeatureKind::Face => (f.normal, (c - f.point).dot(&f.normal)),
+                FeatureKind::Edge => {
+                    let v = c - f.point;
+                    let vs = v.dot(&heading);
+                    let vz = v.z;
+                    let (normal, inv) = slice_normal(vs, vz, f.lateral_slope, &heading, 1.0);
+                    (normal, (vs * vs + vz * vz) * inv)
+                }
+            };
+            patch.add(c, normal, d, radius);
+        }
+        patch.finish(n)
+    }
+
+    fn slice_count(&self, width: f64) -> usize {
+        if width == 0.0 {
+            1
         } else {
-            Vector3::x()
-        };
-        let lateral = Vector3::new(-heading.y, heading.x, 0.0);
+            self.slices
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn search<S: Surface + ?Sized>(
+        &mut self,
+        surface: &S,
+        centre: Vector3<f64>,
+        axle: Vector3<f64>,
+        radius: f64,
+        width: f64,
+        margin: f64,
+        mut features: Option<&mut PatchFeatures>,
+    ) -> Option<WheelContact> {
+        let (heading, lateral) = heading_of(axle);
         let dir = [heading.x, heading.y];
-        let n = if width == 0.0 { 1 } else { self.slices };
-        let mut sum_p = 0.0;
-        let mut sum_p2 = 0.0;
-        let mut sum_point = Vector3::zeros();
-        let mut sum_normal = Vector3::zeros();
+        let n = self.slice_count(width);
+        assert!(
+            features.is_none() || n <= MAX_RECORDED_SLICES,
+            "at most {MAX_RECORDED_SLICES} slices are recorded"
+        );
+        // A slice's depth is along its 3-D normal, d = |C - Q|²/|n'| >= |C - Q|/√(1 + m_l²):
+        // on a lateral slope m_l a slice touches while its in-section distance is up to
+        // r·√(1 + m_l²). The search reaches that far for slopes up to 45° (m_l = 1), so that
+        // depths grow from zero continuously as a slice nears the surface.
+        let reach = (radius + margin) * std::f64::consts::SQRT_2;
+        let mut patch = Patch::default();
         let tiny = (1e-12 * radius) * (1e-12 * radius);
         for k in 0..n {
-            let t = if n == 1 {
-                0.0
-            } else {
-                width * (k as f64 / (n - 1) as f64 - 0.5)
-            };
-            let c = centre + axle * t;
-            let Some(q) =
-                surface.section_closest([c.x, c.y], dir, radius, c.z, radius, &mut self.section)
-            else {
+            let c = centre + axle * slice_offset(k, n, width);
+            let found =
+                surface.section_closest([c.x, c.y], dir, reach, c.z, reach, &mut self.section);
+            let Some(q) = found else {
+                if let Some(f) = features.as_deref_mut() {
+                    f.slices[k].kind = FeatureKind::Off;
+                }
                 continue;
             };
             let sign = if q.below { -1.0 } else { 1.0 };
@@ -170,41 +255,155 @@ impl WheelProbe {
             let m_l = g[0] * lateral.x + g[1] * lateral.y;
             // n₂ = sign·(vs, vz)/|C - Q| with (vs, vz) = (-s, zc - z), the in-section offset of
             // C from Q; at C on the surface, the section's own normal.
+            let [ps, pz] = q.perp;
             let (vs, vz, sn, len2) = if q.dist2 > tiny {
                 (-q.s, c.z - q.z, sign, q.dist2)
             } else {
-                let [ps, pz] = q.perp;
                 (ps, pz, 1.0, ps * ps + pz * pz)
             };
-            // t₁ x t₂ ∝ (vs·h + vz·m_l·(hy, -hx), vz) = n', |n'|² = |v|² + (vz·m_l)²
-            // (t₁, ℓ, n₂ are orthonormal and right-handed); d = |C - Q|·(n₂·n) = ±|C - Q|²/|n'|.
-            let w = vz * m_l;
-            let inv = sn / (len2 + w * w).sqrt();
-            let normal = Vector3::new(
-                (vs * heading.x + w * heading.y) * inv,
-                (vs * heading.y - w * heading.x) * inv,
-                vz * inv,
-            );
+            let (normal, inv) = slice_normal(vs, vz, m_l, &heading, sn);
             let d = q.dist2 * inv * (sign * sn);
-            let p = radius - d;
-            if p > 0.0 {
-                sum_p += p;
-                sum_p2 += p * p;
-                sum_point += (c - normal * d) * p;
-                sum_normal += normal * p;
+            if let Some(f) = features.as_deref_mut() {
+                // An edge when C - Q leaves the element's own normal (a kink's normal cone);
+                // a face when they agree (the foot of a perpendicular), or C is on or under it.
+                let cross = vs * pz - vz * ps;
+                let edge = q.dist2 > tiny
+                    && !q.below
+                    && cross * cross > 1e-12 * len2 * (ps * ps + pz * pz);
+                f.slices[k] = if edge {
+                    SliceFeature {
+                        kind: FeatureKind::Edge,
+                        point: Vector3::new(qx, qy, q.z),
+                        normal,
+                        lateral_slope: m_l,
+                    }
+                } else {
+                    SliceFeature {
+                        kind: FeatureKind::Face,
+                        point: c - normal * d,
+                        normal,
+                        lateral_slope: m_l,
+                    }
+                };
             }
+            patch.add(c, normal, d, radius);
         }
-        if sum_p > 0.0 {
-            Some(WheelContact {
-                penetration: sum_p / n as f64,
-                point: sum_point / sum_p,
-                normal: sum_normal.normalize(),
-                mean_square_penetration: sum_p2 / n as f64,
-            })
-        } else {
-            None
+        patch.finish(n)
+    }
+}
+
+/// Horizontal heading h = normalize(a x z_up) of a wheel with axle `axle`, and the lateral
+/// direction ℓ = z_up x h.
+#[inline]
+fn heading_of(axle: Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    // a x z_up = (a_y, -a_x, 0).
+    let norm = (axle.y * axle.y + axle.x * axle.x).sqrt();
+    let heading = if norm > 1e-9 {
+        let inv = 1.0 / norm;
+        Vector3::new(axle.y * inv, -axle.x * inv, 0.0)
+    } else {
+        Vector3::x()
+    };
+    (heading, Vector3::new(-heading.y, heading.x, 0.0))
+}
+
+/// Offset along the axle of slice `k` of `n` across `width`.
+#[inline]
+fn slice_offset(k: usize, n: usize, width: f64) -> f64 {
+    if n == 1 {
+        0.0
+    } else {
+        width * (k as f64 / (n - 1) as f64 - 0.5)
+    }
+}
+
+/// The slice normal n_j for the in-section offset (vs, vz) of C from Q and the lateral slope
+/// m_l: t₁ x t₂ ∝ (vs·h + vz·m_l·(hy, -hx), vz) = n', |n'|² = |v|² + (vz·m_l)² (t₁, ℓ, n₂ are
+/// orthonormal and right-handed), so d = |C - Q|·(n₂·n) = ±|C - Q|²/|n'|. Returns n_j (times
+/// the sign `sn`) and sn/|n'|.
+#[inline]
+fn slice_normal(
+    vs: f64,
+    vz: f64,
+    m_l: f64,
+    heading: &Vector3<f64>,
+    sn: f64,
+) -> (Vector3<f64>, f64) {
+    let w = vz * m_l;
+    let inv = sn / (vs * vs + vz * vz + w * w).sqrt();
+    (
+        Vector3::new(
+            (vs * heading.x + w * heading.y) * inv,
+            (vs * heading.y - w * heading.x) * inv,
+            vz * inv,
+        ),
+        inv,
+    )
+}
+
+/// Running sums of the slices' springs.
+#[derive(Default)]
+struct Patch {
+    sum_p: f64,
+    sum_p2: f64,
+    sum_point: Vector3<f64>,
+    sum_normal: Vector3<f64>,
+}
+
+impl Patch {
+    /// Slice with centre `c` at distance `d` along its normal `normal`.
+    #[inline]
+    fn add(&mut self, c: Vector3<f64>, normal: Vector3<f64>, d: f64, radius: f64) {
+        let p = radius - d;
+        if p > 0.0 {
+            self.sum_p += p;
+            self.sum_p2 += p * p;
+            self.sum_point += (c - normal * d) * p;
+            self.sum_normal += normal * p;
         }
     }
+
+    #[inline]
+    fn finish(self, n: usize) -> Option<WheelContact> {
+        (self.sum_p > 0.0).then(|| WheelContact {
+            penetration: self.sum_p / n as f64,
+            point: self.sum_point / self.sum_p,
+            normal: self.sum_normal.normalize(),
+            mean_square_penetration: self.sum_p2 / n as f64,
+        })
+    }
+}
+
+/// Most slices whose elements [`PatchFeatures`] holds.
+pub const MAX_RECORDED_SLICES: usize = 7;
+
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+enum FeatureKind {
+    /// Nothing within reach.
+    #[default]
+    Off,
+    /// The foot of a perpendicular on a piece: replayed as the tangent plane there.
+    Face,
+    /// A kink of the section: replayed as a ridge through the point.
+    Edge,
+}
+
+/// The surface element one slice found.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct SliceFeature {
+    kind: FeatureKind,
+    /// Face: the foot of the perpendicular; edge: the kink (world, m).
+    point: Vector3<f64>,
+    /// Face: its unit normal (world).
+    normal: Vector3<f64>,
+    /// Edge: the surface's slope along the lateral direction there.
+    lateral_slope: f64,
+}
+
+/// The elements the slices of one wheel found ([`WheelProbe::contact_recorded`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PatchFeatures {
+    slices: [SliceFeature; MAX_RECORDED_SLICES],
 }
 
 #[cfg(test)]
@@ -602,6 +801,156 @@ mod tests {
             }
         }
         assert!(touched > 20);
+    }
+
+    fn same_contact(a: Option<WheelContact>, b: Option<WheelContact>, tol: f64) -> bool {
+        match (a, b) {
+            (None, None) => true,
+            (Some(a), Some(b)) => {
+                near(a.penetration, b.penetration, tol)
+                    && near(
+                        a.mean_square_penetration,
+                        b.mean_square_penetration,
+                        tol * R,
+                    )
+                    && near_v(a.point, b.point, tol * 10.0)
+                    && near_v(a.normal, b.normal, tol * 100.0)
+            }
+            _ => false,
+        }
+    }
+
+    /// Wheel centre and axle.
+    type Pose = (Vector3<f64>, Vector3<f64>);
+
+    /// Poses over a fractal terrain: centres near rest height, yawed and rolled axles.
+    fn fractal_poses() -> (Terrain, Vec<Pose>) {
+        let hf = crate::terrain::midpoint_displacement(8, 2.3, 8.0, 0.05, 3).unwrap();
+        let poses = (0..400)
+            .map(|k| {
+                let f = k as f64;
+                let (x, y) = (1.0 + 0.0137 * f, 2.0 + 0.0071 * f);
+                let z = hf.height(x, y) + R - 0.004 + 0.004 * (f * 0.37).sin();
+                let (yaw, roll) = (0.9 * (f * 0.11).sin(), 0.1 * (f * 0.23).cos());
+                let axle =
+                    Vector3::new(-yaw.sin() * roll.cos(), yaw.cos() * roll.cos(), roll.sin());
+                (Vector3::new(x, y, z), axle)
+            })
+            .collect();
+        (Terrain::on_heightfield(hf), poses)
+    }
+
+    #[test]
+    fn replay_at_the_recorded_pose_is_the_search() {
+        let (t, poses) = fractal_poses();
+        let bump = Terrain::flat().with_obstacle(Obstacle::bump(1.0, 0.089, 0.025).unwrap());
+        let mut p = WheelProbe::default();
+        let mut f = PatchFeatures::default();
+        let mut touching = 0;
+        for &(c, a) in &poses {
+            let exact = p.contact(&t, c, a, R, W);
+            let rec = p.contact_recorded(&t, c, a, R, W, 0.006, &mut f);
+            assert!(
+                same_contact(exact, rec, 1e-15),
+                "recording changed the search: {exact:?} vs {rec:?}"
+            );
+            touching += usize::from(exact.is_some());
+            assert!(same_contact(
+                p.contact_replayed(&f, c, a, R, W),
+                exact,
+                1e-15
+            ));
+        }
+        assert!(touching > 300, "{touching}");
+        // Faces, corners and walls of a bump.
+        for k in 0..200 {
+            let c = Vector3::new(0.9 + 0.001 * k as f64, 0.0, R + 0.02 - 0.0002 * k as f64);
+            let exact = p.contact(&bump, c, Vector3::y(), R, W);
+            p.contact_recorded(&bump, c, Vector3::y(), R, W, 0.006, &mut f);
+            assert!(same_contact(
+                p.contact_replayed(&f, c, Vector3::y(), R, W),
+                exact,
+                1e-15
+            ));
+        }
+    }
+
+    #[test]
+    fn replay_is_exact_on_a_plane_and_on_a_corner() {
+        let mut p = WheelProbe::default();
+        let mut f = PatchFeatures::default();
+        let (gx, gy) = (0.12, -0.2);
+        let plane = Terrain::plane(0.01, [gx, gy]).unwrap();
+        let n = Vector3::new(-gx, -gy, 1.0).normalize();
+        let a = Vector3::new(-0.3_f64.sin(), 0.3_f64.cos(), 0.05).normalize();
+        let c = Vector3::new(0.2, 0.3, 0.01 + gx * 0.2 + gy * 0.3) + n * (R - 0.002);
+        p.contact_recorded(&plane, c, a, R, W, 0.006, &mut f);
+        // A step's worth of travel, and a slight yaw and roll of the axle.
+        let c2 = c + Vector3::new(0.004, -0.001, -0.0007);
+        let a2 = (a + Vector3::new(0.01, 0.0, -0.01)).normalize();
+        let exact = p.contact(&plane, c2, a2, R, W);
+        assert!(exact.is_some());
+        assert!(same_contact(
+            p.contact_replayed(&f, c2, a2, R, W),
+            exact,
+            1e-15
+        ));
+        // Ahead of a bump's leading corner, touching it only: the corner stays the nearest
+        // element as the wheel moves closer.
+        let (xe, h) = (1.0, 0.025);
+        let bump = Terrain::flat().with_obstacle(Obstacle::bump(xe, 0.089, h).unwrap());
+        let c = Vector3::new(xe - 0.03, 0.0, h + 0.052);
+        let first = p.contact_recorded(&bump, c, Vector3::y(), R, W, 0.006, &mut f);
+        assert!(near_v(
+            first.unwrap().point,
+            Vector3::new(xe, 0.0, h),
+            1e-12
+        ));
+        let c2 = c + Vector3::new(0.003, 0.0, -0.0008);
+        let exact = p.contact(&bump, c2, Vector3::y(), R, W);
+        assert!(exact.unwrap().penetration > first.unwrap().penetration);
+        assert!(same_contact(
+            p.contact_replayed(&f, c2, Vector3::y(), R, W),
+            exact,
+            1e-15
+        ));
+    }
+
+    #[test]
+    fn replay_error_on_fractal_terrain_is_small_and_shrinks_with_the_displacement() {
+        // A face's tangent plane departs from the surface by curvature·δ²/2; past a crease of
+        // the heightfield (a cell edge) it departs linearly, until the next recording.
+        let (t, poses) = fractal_poses();
+        let mut p = WheelProbe::default();
+        let mut f = PatchFeatures::default();
+        let dir = Vector3::new(0.8, 0.6, -0.1).normalize();
+        let err = |p: &mut WheelProbe, f: &mut PatchFeatures, delta: f64| -> (f64, f64) {
+            let (mut sum, mut worst) = (0.0, 0.0_f64);
+            for &(c, a) in &poses {
+                p.contact_recorded(&t, c, a, R, W, 2.0 * delta, f);
+                let c2 = c + dir * delta;
+                let e = match (
+                    p.contact(&t, c2, a, R, W),
+                    p.contact_replayed(f, c2, a, R, W),
+                ) {
+                    (Some(x), Some(y)) => (x.penetration - y.penetration).abs(),
+                    (None, None) => 0.0,
+                    (Some(x), None) | (None, Some(x)) => x.penetration,
+                };
+                sum += e;
+                worst = worst.max(e);
+            }
+            (sum / poses.len() as f64, worst)
+        };
+        let (mean_3, worst_3) = err(&mut p, &mut f, 0.003);
+        let (mean_15, _) = err(&mut p, &mut f, 0.0015);
+        // 3 mm is a step of 1 ms at 3 m/s; the static tire deflection is about 1 mm.
+        eprintln!("replay error at 3 mm: mean {mean_3:e} worst {worst_3:e}; at 1.5 mm {mean_15:e}");
+        assert!(
+            mean_3 < 1e-5 && worst_3 < 2e-4,
+            "mean {mean_3:e} worst {worst_3:e}"
+        );
+        assert!(mean_3 > 2.0 * mean_15, "{mean_3:e} vs {mean_15:e}");
     }
 
     #[test]

@@ -725,6 +725,12 @@ impl Heightfield {
 }
 
 impl Surface for Heightfield {
+    /// None: its creases are edges of the contact's replay ([`super::contact`]).
+    #[inline]
+    fn sharp_features_within(&self, _x: f64, _y: f64, _reach: f64) -> bool {
+        false
+    }
+
     #[inline]
     fn height(&self, x: f64, y: f64) -> f64 {
         self.height_at(x, y)

@@ -63,6 +63,14 @@ pub trait Surface: Send + Sync {
     /// them to within the surface's own interpolation, and every kink is a point.
     fn section(&self, origin: [f64; 2], dir: [f64; 2], s0: f64, s1: f64, out: &mut Vec<[f64; 2]>);
 
+    /// Whether a sharp-edged element (an obstacle's wall or corner) may lie within `reach` (m)
+    /// horizontally of (x, y): where it may, a wheel contact is searched afresh at every
+    /// derivative evaluation rather than replayed from its recorded elements
+    /// ([`contact::WheelProbe::contact_replayed`]). Conservative default: always.
+    fn sharp_features_within(&self, _x: f64, _y: f64, _reach: f64) -> bool {
+        true
+    }
+
     /// The point of the section along origin + s·dir (`dir` a unit vector), s in
     /// [-reach, reach], nearest to (s, z) = (0, zc) in the section's plane: returned when it is
     /// nearer than `bound` (m; may be +inf) or when (0, zc) lies under the section at s = 0

@@ -371,6 +371,14 @@ impl Terrain {
 }
 
 impl Surface for Terrain {
+    /// The ground (plane or heightfield) has none; an obstacle's x range widened by `reach`.
+    #[inline]
+    fn sharp_features_within(&self, x: f64, _y: f64, reach: f64) -> bool {
+        self.obstacles
+            .iter()
+            .any(|o| x + reach >= o.x_start && x - reach <= o.x_end)
+    }
+
     #[inline]
     fn height(&self, x: f64, y: f64) -> f64 {
         let mut z = self.ground.profile_height(x, y);

@@ -12,7 +12,7 @@
 //!   body CG:       V_0 = v                         W_0 = ω
 //!   wheel centre:  V_i = v + ω × c_i + ṡ_i ẑ       W_i = ω + δ̇_i ẑ + Ω_i â_i
 //! ```
-//! so the partial velocities are: ∂V/∂v = I for every body; ∂V_i/∂ω = -[c_i]×, ∂W/∂ω = I;
+//! so the partial velocities are: ∂V/∂v = I for every body; ∂V_i/∂ω = -\[c_i\]×, ∂W/∂ω = I;
 //! ∂V_i/∂ṡ_i = ẑ; ∂W_i/∂Ω_i = â_i. Accelerations (inertial, in body components, the frame
 //! rotating with ω) split into a part linear in u̇ and a bias part:
 //! ```text
@@ -53,8 +53,7 @@ use crate::sensors::specific_force_at_point;
 use crate::terrain::Surface;
 use crate::vehicle::model::{damping_ramp, VehicleModel};
 use crate::vehicle::state::{
-    State, FR, NX, OMEGA, POS, QUAT, RL, RR, SPIN, SPIN_RATE, STEER, SUSP, SUSP_RATE, TIRE, VEL,
-    WHEELS,
+    State, NX, OMEGA, POS, QUAT, RL, RR, SPIN, SPIN_RATE, STEER, SUSP, SUSP_RATE, TIRE, VEL, WHEELS,
 };
 use crate::vehicle::wheel::{chassis_contact, steer_geometry, wheel_ground_force, ContactScratch};
 
@@ -198,7 +197,7 @@ pub fn derivatives<S: Surface + ?Sized>(
         let ground = wheel_ground_force(
             model,
             terrain,
-            i == FR || i == RR,
+            i,
             &centre_world,
             &axle_world,
             &vel_world,

@@ -7,13 +7,20 @@
 //! (`tests/convergence.rs`) shows halving it changes the stopping distance on flat and fractal
 //! ground by less than the required 0.5 %. Impacts on the sharp-edged validation obstacles
 //! need 0.25 ms for the same criterion (`maneuvers::traverse::TRAVERSE_DT`).
+//!
+//! By default ([`ContactUpdate::PerStep`]) the wheel contacts are searched at the first stage
+//! and replayed at the other three (`terrain::contact`, "record and replay"), except near an
+//! obstacle's edges; `tests/convergence.rs` shows this moves the stopping distance on flat and
+//! fractal ground by under 0.5 % (flat: 1e-14 relative; fractal D = 2.3 at 2 and 4 m/s: 0.10 %
+//! and 0.06 %) and the turn's path by 1e-4 of eq. 4.1's error. It cuts the step's cost by about
+//! a third.
 
 use crate::error::{Result, SimError};
 use crate::terrain::Surface;
 use crate::vehicle::dynamics::{derivatives, Inputs, Outputs};
 use crate::vehicle::model::VehicleModel;
 use crate::vehicle::state::{State, OMEGA, POS, QUAT, SPIN_RATE, SUSP, TIRE, VEL};
-use crate::vehicle::wheel::{chassis_may_touch, ContactScratch};
+use crate::vehicle::wheel::{chassis_may_touch, ContactPass, ContactScratch, ContactUpdate};
 
 /// Advances `x` by one classical fourth-order Runge-Kutta step of `dt` in place; returns the
 /// outputs at the step's start. Commands are held over the step.
@@ -36,9 +43,32 @@ pub fn step<S: Surface + ?Sized>(
         x.0[QUAT + 3],
     ));
     let pos = nalgebra::Vector3::new(x.0[POS], x.0[POS + 1], x.0[POS + 2]);
-    scratch.chassis_near = model.effects.chassis_contact
-        && chassis_may_touch(model, terrain, &pos, q.to_rotation_matrix().matrix());
+    scratch.chassis_near = if model.effects.chassis_contact {
+        let v = nalgebra::Vector3::new(x.0[VEL], x.0[VEL + 1], x.0[VEL + 2]);
+        let w = nalgebra::Vector3::new(x.0[OMEGA], x.0[OMEGA + 1], x.0[OMEGA + 2]);
+        chassis_may_touch(
+            model,
+            terrain,
+            &pos,
+            q.to_rotation_matrix().matrix(),
+            &v,
+            &w,
+            dt,
+        )
+    } else {
+        0
+    };
+    let per_step = scratch.update == ContactUpdate::PerStep;
+    scratch.dt = dt;
+    scratch.pass = if per_step {
+        ContactPass::Record
+    } else {
+        ContactPass::Search
+    };
     let out = derivatives(model, terrain, x, inputs, scratch, &mut k1);
+    if per_step {
+        scratch.pass = ContactPass::Replay;
+    }
     derivatives(
         model,
         terrain,
@@ -63,6 +93,7 @@ pub fn step<S: Surface + ?Sized>(
         scratch,
         &mut k4,
     );
+    scratch.pass = ContactPass::Search;
     let h6 = dt / 6.0;
     for k in 0..x.0.len() {
         x.0[k] += h6 * (k1.0[k] + 2.0 * k2.0[k] + 2.0 * k3.0[k] + k4.0[k]);

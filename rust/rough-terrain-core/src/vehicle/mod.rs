@@ -18,3 +18,4 @@ pub use dynamics::{Inputs, Outputs};
 pub use model::{Effects, VehicleModel};
 pub use sim::{Simulator, Snapshot};
 pub use state::State;
+pub use wheel::ContactUpdate;

@@ -18,7 +18,7 @@ use crate::vehicle::dynamics::{Inputs, Outputs};
 use crate::vehicle::integrator::{check_state, step};
 use crate::vehicle::model::{Effects, VehicleModel};
 use crate::vehicle::state::{State, POS, QUAT, SPIN_RATE, VEL, WHEELS};
-use crate::vehicle::wheel::ContactScratch;
+use crate::vehicle::wheel::{ContactScratch, ContactUpdate};
 
 /// Default integrator step, s (justified by the convergence study in `tests/convergence.rs`).
 pub const DEFAULT_DT: f64 = 1.0e-3;
@@ -134,6 +134,17 @@ impl<S: Surface + ?Sized> Simulator<S> {
         drive.validate()?;
         self.inputs.drive = drive;
         Ok(())
+    }
+
+    /// Sets how often the wheel contacts are searched within a step (default
+    /// [`ContactUpdate::PerStep`]).
+    pub fn set_contact_update(&mut self, update: ContactUpdate) {
+        self.scratch.update = update;
+    }
+
+    /// How often the wheel contacts are searched within a step.
+    pub fn contact_update(&self) -> ContactUpdate {
+        self.scratch.update
     }
 
     /// Sets the steering servo command, rad (clipped to ± steering.max_angle by the servo).

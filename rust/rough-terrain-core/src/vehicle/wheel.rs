@@ -3,50 +3,145 @@
 //! chassis-terrain collision, and the steering geometry that orients the front wheels.
 
 use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
 
 use crate::actuators::steering::{ackermann_direction_cosines, servo_rate};
-use crate::terrain::contact::WheelProbe;
-use crate::terrain::Surface;
+use crate::terrain::contact::{PatchFeatures, WheelProbe};
+use crate::terrain::{Surface, WheelContact};
 use crate::tire::{ContactVelocity, SlipState};
 use crate::vehicle::model::{damping_ramp, VehicleModel};
-use crate::vehicle::state::{FL, FR, WHEELS};
+use crate::vehicle::state::{FL, FR, RR, WHEELS};
+
+/// How often the wheel contacts are searched within one integrator step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactUpdate {
+    /// A fresh exact search at every derivative evaluation (four per RK4 step).
+    EveryEvaluation,
+    /// An exact search at the step's first evaluation, which records each slice's surface
+    /// element; the later evaluations replay those elements at the stage's pose
+    /// ([`WheelProbe::contact_replayed`]), except near an obstacle's sharp edges, which are
+    /// searched afresh. `tests/convergence.rs` bounds the effect on the maneuver metrics.
+    #[default]
+    PerStep,
+}
+
+/// Which contact search the current derivative evaluation does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ContactPass {
+    /// Exact search, nothing recorded.
+    Search,
+    /// Exact search, recording each wheel's elements.
+    Record,
+    /// Replay of the recorded elements where allowed.
+    Replay,
+}
 
 /// Reusable per-simulator working state of the force evaluation (no allocation once warm).
 #[derive(Debug, Clone)]
 pub struct ContactScratch {
     /// Probe for the wheels and the chassis points (owns its section buffer).
     pub probe: WheelProbe,
-    /// Whether any chassis point may touch the terrain during the current step; set once per
-    /// step by [`chassis_may_touch`], so the four RK stages skip the collision points when
-    /// the body is well clear of the ground.
-    pub chassis_near: bool,
+    /// The chassis points that may touch the terrain during the current step (a bit mask);
+    /// set once per step by [`chassis_may_touch`], so the four RK stages skip the points well
+    /// clear of the ground.
+    pub chassis_near: u32,
+    /// How often the integrator searches the wheel contacts.
+    pub update: ContactUpdate,
+    /// The pass of the current evaluation (set by the integrator).
+    pub pass: ContactPass,
+    /// Integrator step, s: sets the reach of a recording (a wheel moves |v|·dt in a step).
+    pub dt: f64,
+    /// Each wheel's recorded elements, and whether they may be replayed.
+    features: [PatchFeatures; WHEELS],
+    replayable: [bool; WHEELS],
 }
 
 impl Default for ContactScratch {
     fn default() -> Self {
         Self {
             probe: WheelProbe::default(),
-            chassis_near: true,
+            chassis_near: u32::MAX,
+            update: ContactUpdate::default(),
+            pass: ContactPass::Search,
+            dt: 0.0,
+            features: [PatchFeatures::default(); WHEELS],
+            replayable: [false; WHEELS],
         }
     }
 }
 
-/// Clearance above which a chassis point cannot reach the ground within one step, m: at most
-/// 10 m/s of relative speed for 1 ms, plus the terrain's rise over 1 cm of horizontal travel
-/// on slopes up to 45°, with a factor 2 of margin.
-const CHASSIS_MARGIN: f64 = 0.04;
+impl ContactScratch {
+    /// The contact of wheel `wheel` in the current pass.
+    #[allow(clippy::too_many_arguments)]
+    fn wheel_contact<S: Surface + ?Sized>(
+        &mut self,
+        terrain: &S,
+        wheel: usize,
+        centre: Vector3<f64>,
+        axle: Vector3<f64>,
+        speed: f64,
+        radius: f64,
+        width: f64,
+    ) -> Option<WheelContact> {
+        match self.pass {
+            ContactPass::Search => self.probe.contact(terrain, centre, axle, radius, width),
+            ContactPass::Record => {
+                // Twice the step's travel, plus 0.1 mm: the slices' reach over the step.
+                let margin = 2.0 * speed * self.dt + 1e-4;
+                self.replayable[wheel] =
+                    !terrain.sharp_features_within(centre.x, centre.y, radius + width + margin);
+                self.probe.contact_recorded(
+                    terrain,
+                    centre,
+                    axle,
+                    radius,
+                    width,
+                    margin,
+                    &mut self.features[wheel],
+                )
+            }
+            ContactPass::Replay if self.replayable[wheel] => {
+                self.probe
+                    .contact_replayed(&self.features[wheel], centre, axle, radius, width)
+            }
+            ContactPass::Replay => self.probe.contact(terrain, centre, axle, radius, width),
+        }
+    }
+}
 
-/// True if some chassis point is within [`CHASSIS_MARGIN`] of the ground below it.
+/// Radius of the small sphere each chassis collision point is (so that walls push back
+/// horizontally), m.
+const POINT_RADIUS: f64 = 0.005;
+
+/// The chassis points that may touch the terrain during a step of `dt` from this pose, as a
+/// bit mask (bit k: point k of `model.chassis_points`). A point is left out when its height
+/// above the ground under it exceeds its sphere's diameter plus four times its travel in the
+/// step, (|v| + |ω|·|r|)·dt: twice the travel for the point's own fall, twice for the ground's
+/// rise under it on slopes up to 45°. Plus 1 mm.
 pub fn chassis_may_touch<S: Surface + ?Sized>(
     model: &VehicleModel,
     terrain: &S,
     pos: &Vector3<f64>,
     rot: &Matrix3<f64>,
-) -> bool {
-    model.chassis_points.iter().any(|r| {
-        let w = pos + rot * r;
-        w.z - terrain.height(w.x, w.y) < CHASSIS_MARGIN
-    })
+    v: &Vector3<f64>,
+    w: &Vector3<f64>,
+    dt: f64,
+) -> u32 {
+    let (speed, rate) = (v.norm(), w.norm());
+    model
+        .chassis_points
+        .iter()
+        .enumerate()
+        .fold(0, |mask, (k, r)| {
+            let p = pos + rot * r;
+            let reach = 2.0 * POINT_RADIUS + 4.0 * (speed + rate * r.norm()) * dt + 1e-3;
+            if p.z - terrain.height(p.x, p.y) < reach {
+                mask | (1 << k)
+            } else {
+                mask
+            }
+        })
 }
 
 /// Orientation of each wheel's axle in body axes, the wheels' steering rates, and the servo
@@ -108,7 +203,7 @@ pub struct GroundForce {
 /// Camber γ = asin(â·n): positive when the top of the wheel leans to the right of its heading,
 /// the MF 5.2 / ISO-W inclination sign.
 ///
-/// `right_side` mirrors the tire's lateral characteristics, as MF-Tyre's TYRESIDE = RIGHT does
+/// A right-side wheel (FR, RR) mirrors the tire's lateral characteristics, as MF-Tyre's TYRESIDE = RIGHT does
 /// in ADAMS: a property file describes a left-side tire, and a right-side tire is its mirror
 /// image, Fy_R(α, γ) = -Fy_L(-α, -γ), Mz_R(α, γ) = -Mz_L(-α, -γ), Fx_R(κ, α, γ) = Fx_L(κ, -α, -γ).
 /// Without it the set's ply-steer and conicity offsets (PHY1, PVY1) push all four tires the same
@@ -118,7 +213,7 @@ pub struct GroundForce {
 pub fn wheel_ground_force<S: Surface + ?Sized>(
     model: &VehicleModel,
     terrain: &S,
-    right_side: bool,
+    wheel: usize,
     centre: &Vector3<f64>,
     axle: &Vector3<f64>,
     vel: &Vector3<f64>,
@@ -139,10 +234,16 @@ pub fn wheel_ground_force<S: Surface + ?Sized>(
             .transient(&state, 0.0, 0.0, &ContactVelocity::default());
         out.deflection_rate = [rate.kappa, rate.tan_alpha];
     };
-    let Some(c) = scratch
-        .probe
-        .contact(terrain, *centre, *axle, p.wheel.radius, p.wheel.width)
-    else {
+    let right_side = wheel == FR || wheel == RR;
+    let Some(c) = scratch.wheel_contact(
+        terrain,
+        wheel,
+        *centre,
+        *axle,
+        vel.norm(),
+        p.wheel.radius,
+        p.wheel.width,
+    ) else {
         airborne(&mut out);
         return out;
     };
@@ -212,19 +313,17 @@ pub fn chassis_contact<S: Surface + ?Sized>(
     scratch: &mut ContactScratch,
 ) -> (Vector3<f64>, Vector3<f64>, f64) {
     let c = &model.params.chassis;
-    // Each point is a small sphere so that walls push back horizontally.
-    const POINT_RADIUS: f64 = 0.005;
     // Velocity scale of the friction regularisation, m/s.
     const SLIP_EPS: f64 = 0.01;
     let axle = rot * Vector3::y();
     let mut force = Vector3::zeros();
     let mut moment = Vector3::zeros();
     let mut peak: f64 = 0.0;
-    if !scratch.chassis_near {
-        return (force, moment, peak);
-    }
     let heading = rot * Vector3::x();
-    for r in &model.chassis_points {
+    for (k, r) in model.chassis_points.iter().enumerate() {
+        if scratch.chassis_near & (1 << k) == 0 {
+            continue;
+        }
         let world = pos + rot * r;
         // Quick reject: well above the ground here and a sphere radius ahead and behind.
         let ground = [0.0, -POINT_RADIUS, POINT_RADIUS]

@@ -1,0 +1,53 @@
+//! Whole-simulator benchmarks: one integrator step of the reference workload (`throughput`:
+//! eq. 3.2 speed control at 3 m/s with a steering sweep on MPD terrain of D = 2.3, default
+//! RK4 step of 1 ms), and one complete emergency-braking run on that terrain.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use rough_terrain_core::maneuvers::{braking, BrakingConfig};
+use rough_terrain_core::params::RobotParams;
+use rough_terrain_core::throughput::{reference_simulator, reference_step, reference_terrain};
+use rough_terrain_core::vehicle::Effects;
+
+fn step(c: &mut Criterion) {
+    let terrain = reference_terrain().unwrap();
+    let mut sim = reference_simulator(terrain).unwrap();
+    let mut k = 0u64;
+    let mut g = c.benchmark_group("simulator");
+    g.throughput(Throughput::Elements(1));
+    g.bench_function("rk4_step_1ms_fractal_d23", |b| {
+        b.iter(|| {
+            reference_step(black_box(&mut sim), k).unwrap();
+            k += 1;
+        })
+    });
+    g.finish();
+}
+
+fn braking_run(c: &mut Criterion) {
+    let terrain = reference_terrain().unwrap();
+    let params = RobotParams::default();
+    let cfg = BrakingConfig {
+        speed: 4.0,
+        ..BrakingConfig::default()
+    };
+    let mut g = c.benchmark_group("maneuver");
+    g.sample_size(20);
+    g.bench_function("braking_from_4mps_fractal_d23", |b| {
+        b.iter(|| {
+            braking(
+                &params,
+                Effects::default(),
+                terrain.clone(),
+                black_box(&cfg),
+            )
+            .unwrap()
+            .stopping_distance
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, step, braking_run);
+criterion_main!(benches);
