@@ -200,6 +200,9 @@ def realised_sliding_friction_of(params: str, v0: float) -> float: ...
 STIFF_DT: float
 SOBOL_RANGE: float
 NOMINAL_ROUGHNESS: float
+STUDY_TERRAIN_ITERATIONS: int
+STUDY_TERRAIN_SIZE: float
+STUDY_TERRAIN_AMPLITUDE: float
 UNCERTAINTY_LEVELS: list[float]
 # --- end predict and analysis ---
 

@@ -27,8 +27,10 @@ from rough_terrain_env.params import Params
 
 TerrainSpec = dict[str, Any]
 
-#: Side of the default study terrain, m: a braking stop from 4 m/s takes about 3 m.
-STUDY_TERRAIN_SIZE = 8.0
+#: The study terrain of sections 4.3-4.4 (defined, with its reasons, in ``params.rs``).
+STUDY_TERRAIN_ITERATIONS: int = _core.STUDY_TERRAIN_ITERATIONS
+STUDY_TERRAIN_SIZE: float = _core.STUDY_TERRAIN_SIZE
+STUDY_TERRAIN_AMPLITUDE: float = _core.STUDY_TERRAIN_AMPLITUDE
 
 
 def flat() -> TerrainSpec:
@@ -40,9 +42,9 @@ def fractal(
     fractal_dimension: float,
     seed: int,
     *,
-    iterations: int = 8,
+    iterations: int = STUDY_TERRAIN_ITERATIONS,
     size: float = STUDY_TERRAIN_SIZE,
-    amplitude: float = 0.05,
+    amplitude: float = STUDY_TERRAIN_AMPLITUDE,
     origin: tuple[float, float] = (-1.0, -STUDY_TERRAIN_SIZE / 2),
 ) -> TerrainSpec:
     """Fractal midpoint-displacement terrain (thesis section 2.3.2) over a square.
@@ -233,7 +235,8 @@ def traverse(
 ) -> TraverseResult:
     """Obstacle traversal (sections 3.2-3.5) from rest at approach ``speed`` (m/s).
 
-    Extra keyword arguments go to ``TraverseConfig`` (sensor stages, windows, ``dt``, ``contact_update``, ...).
+    Extra keyword arguments go to ``TraverseConfig`` (sensor stages, windows, ``dt``,
+    ``contact_update``, ...).
     """
     cfg = {"speed": speed, "drive": drive, "seed": seed, "obstacle_x": 0.0, **config}
     text = case("traverse", cfg, params=params, overrides=overrides,

@@ -184,7 +184,9 @@ class ManeuverModel:
         if terrain not in ("fractal", "flat"):
             raise ValueError(f"terrain must be `fractal` or `flat`, got {terrain!r}")
         p = params if params is not None else Params.defaults()
-        settings = {"iterations": 8, "size": maneuvers.STUDY_TERRAIN_SIZE, "amplitude": 0.05,
+        settings = {"iterations": maneuvers.STUDY_TERRAIN_ITERATIONS,
+                    "size": maneuvers.STUDY_TERRAIN_SIZE,
+                    "amplitude": maneuvers.STUDY_TERRAIN_AMPLITUDE,
                     "origin": [-1.0, -maneuvers.STUDY_TERRAIN_SIZE / 2]}
         settings.update(terrain_settings or {})
         return cls(maneuver, names, p.to_json(),

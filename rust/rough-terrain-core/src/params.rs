@@ -22,6 +22,22 @@ use crate::error::{
 /// Standard gravity, m/s².
 pub const GRAVITY: f64 = 9.81;
 
+/// Midpoint-displacement passes of the study terrain (sections 4.3-4.4): 257 x 257 points.
+/// **ASSUMPTION**: the thesis gives neither grid nor amplitude; 3.1 cm spacing resolves the
+/// 0.122 m wheel with four cells across its diameter.
+pub const STUDY_TERRAIN_ITERATIONS: u32 = 8;
+
+/// Side of the square study terrain, m: a stop from 4 m/s takes about 3 m, a turn about 5 m.
+pub const STUDY_TERRAIN_SIZE: f64 = 8.0;
+
+/// Full width σ of the study terrain's first-pass noise (eq. 2.4), m. **ASSUMPTION**, chosen
+/// against the thesis's own result: with it the turning study's 99 % path-error band at
+/// u = 0.02 is 0.055 m/m (300 runs, D = 2.5), the asymptote of figure 4.14 (0.055 m/m);
+/// 0.03 m gives 0.023 and 0.02 m 0.010. The braking band (1.7 m at 0.05 m, still 1.2 m at
+/// 0.01 m, against the thesis's 0.25 m) is set by the locked-rear yaw instability, not by
+/// the amplitude (see README).
+pub const STUDY_TERRAIN_AMPLITUDE: f64 = 0.05;
+
 /// Robot body (sprung mass, all suspension components lumped in; section 2.2).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -12,7 +12,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::actuators::drivetrain::DriveCommand;
 use crate::error::{Result, SimError};
-use crate::params::RobotParams;
+use crate::params::{
+    RobotParams, STUDY_TERRAIN_AMPLITUDE, STUDY_TERRAIN_ITERATIONS, STUDY_TERRAIN_SIZE,
+};
 use crate::terrain::{midpoint_displacement, Heightfield, Terrain};
 use crate::vehicle::{Effects, Simulator};
 
@@ -39,16 +41,22 @@ pub struct Throughput {
     pub terrain_bytes: usize,
 }
 
-/// The reference terrain: MPD D = 2.3, 257 x 257 points over 8 m, 5 cm amplitude, seed 2024,
-/// starting 1 m behind and 4 m to the side of the origin.
+/// The reference terrain: the study terrain of `params` (MPD, 257 x 257 points over 8 m, 5 cm
+/// amplitude) at D = 2.3, seed 2024, starting 1 m behind the origin and centred on it.
 pub fn reference_terrain() -> Result<Arc<Terrain>> {
-    let hf = midpoint_displacement(8, 2.3, 8.0, 0.05, 2024)?;
+    let hf = midpoint_displacement(
+        STUDY_TERRAIN_ITERATIONS,
+        2.3,
+        STUDY_TERRAIN_SIZE,
+        STUDY_TERRAIN_AMPLITUDE,
+        2024,
+    )?;
     let (nx, ny, d) = (hf.nx(), hf.ny(), hf.spacing());
     Ok(Arc::new(Terrain::on_heightfield(Heightfield::new(
         nx,
         ny,
         d,
-        [-1.0, -4.0],
+        [-1.0, -STUDY_TERRAIN_SIZE / 2.0],
         hf.into_heights(),
     )?)))
 }

@@ -7,6 +7,9 @@ use rough_terrain_core::closed_form::{thesis_stopping_distance, BrakingCase};
 use rough_terrain_core::env::randomization::{
     apply_named, thesis_factors, FactorTarget, NOMINAL_ROUGHNESS, SOBOL_RANGE, UNCERTAINTY_LEVELS,
 };
+use rough_terrain_core::params::{
+    STUDY_TERRAIN_AMPLITUDE, STUDY_TERRAIN_ITERATIONS, STUDY_TERRAIN_SIZE,
+};
 use rough_terrain_core::validation::{realised_sliding_friction, stiff_robot, STIFF_DT};
 use rough_terrain_core::{RobotParams, SimError};
 
@@ -234,6 +237,9 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("STIFF_DT", STIFF_DT)?;
     m.add("SOBOL_RANGE", SOBOL_RANGE)?;
     m.add("NOMINAL_ROUGHNESS", NOMINAL_ROUGHNESS)?;
+    m.add("STUDY_TERRAIN_ITERATIONS", STUDY_TERRAIN_ITERATIONS)?;
+    m.add("STUDY_TERRAIN_SIZE", STUDY_TERRAIN_SIZE)?;
+    m.add("STUDY_TERRAIN_AMPLITUDE", STUDY_TERRAIN_AMPLITUDE)?;
     m.add("UNCERTAINTY_LEVELS", UNCERTAINTY_LEVELS.to_vec())?;
     Ok(())
 }

@@ -16,6 +16,7 @@ use crate::error::{
     check_finite, check_non_negative, check_open_interval, check_positive, Result, SimError,
 };
 use crate::params::{ObstacleParams, RobotParams};
+use crate::params::{STUDY_TERRAIN_AMPLITUDE, STUDY_TERRAIN_ITERATIONS, STUDY_TERRAIN_SIZE};
 use crate::vehicle::Effects;
 
 /// The tasks.
@@ -106,10 +107,10 @@ impl Default for TerrainConfig {
         Self {
             ground: GroundKind::Fractal,
             roughness: NOMINAL_ROUGHNESS,
-            iterations: 8,
-            size: 8.0,
-            amplitude: 0.05,
-            origin: [-1.0, -4.0],
+            iterations: STUDY_TERRAIN_ITERATIONS,
+            size: STUDY_TERRAIN_SIZE,
+            amplitude: STUDY_TERRAIN_AMPLITUDE,
+            origin: [-1.0, -STUDY_TERRAIN_SIZE / 2.0],
         }
     }
 }
