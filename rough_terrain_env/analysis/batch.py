@@ -438,19 +438,26 @@ def evaluate(
 
 
 def ray_runtime_env() -> dict[str, Any]:
-    """Ray ``runtime_env`` that ships this installed package, compiled extension included, to
-    every worker (``py_modules`` come first on the workers' ``sys.path``).
+    """Ray ``runtime_env`` under which every worker imports this installed package, compiled
+    extension included.
 
-    Without it a worker imports whatever ``rough_terrain_env`` its own path finds: on a node
-    without the package that fails, and a worker started from a source checkout (Ray puts the
-    driver's working directory on the path) finds the sources, which hold no compiled
-    ``_core``. Pass it to ``ray.init(runtime_env=...)`` when you start Ray yourself; the Ray
-    backend uses it when it starts Ray. The extension is built for this platform, so the
-    cluster's nodes must share it (the usual case; otherwise install the package on them).
+    Without it a worker imports whatever ``rough_terrain_env`` its path finds first: on a node
+    without the package that fails, and a local worker, which Ray starts in the driver's working
+    directory with that directory on its path, finds the sources there when the driver runs
+    from a checkout, and they hold no compiled ``_core``. So the package goes as ``py_modules``
+    and the workers start in an empty ``working_dir`` of their own. Pass it to
+    ``ray.init(runtime_env=...)`` when you start Ray yourself; the Ray backend uses it when it
+    starts Ray. The extension is built for this platform, so the cluster's nodes must share it
+    (the usual case; otherwise install the package on them).
     """
+    import tempfile
+
     import rough_terrain_env
 
-    return {"py_modules": [str(Path(rough_terrain_env.__file__).resolve().parent)]}
+    return {
+        "py_modules": [str(Path(rough_terrain_env.__file__).resolve().parent)],
+        "working_dir": tempfile.mkdtemp(prefix="rough_terrain_ray_"),
+    }
 
 
 def _run_on_ray(model: ManeuverModel, x: np.ndarray, s: np.ndarray,
