@@ -820,6 +820,23 @@ mod tests {
         }
     }
 
+    /// Asserts that replaying `f` at (c, a) gives the search's contact there, to rounding.
+    fn assert_replay_exact(
+        p: &mut WheelProbe,
+        f: &PatchFeatures,
+        t: &Terrain,
+        c: Vector3<f64>,
+        a: Vector3<f64>,
+    ) -> Option<WheelContact> {
+        let exact = p.contact(t, c, a, R, W);
+        let replayed = p.contact_replayed(f, c, a, R, W);
+        assert!(
+            same_contact(replayed, exact, 1e-15),
+            "at {c:?}: {replayed:?} vs {exact:?}"
+        );
+        exact
+    }
+
     /// Wheel centre and axle.
     type Pose = (Vector3<f64>, Vector3<f64>);
 
@@ -848,30 +865,20 @@ mod tests {
         let mut f = PatchFeatures::default();
         let mut touching = 0;
         for &(c, a) in &poses {
-            let exact = p.contact(&t, c, a, R, W);
             let rec = p.contact_recorded(&t, c, a, R, W, 0.006, &mut f);
+            let exact = assert_replay_exact(&mut p, &f, &t, c, a);
             assert!(
                 same_contact(exact, rec, 1e-15),
                 "recording changed the search: {exact:?} vs {rec:?}"
             );
             touching += usize::from(exact.is_some());
-            assert!(same_contact(
-                p.contact_replayed(&f, c, a, R, W),
-                exact,
-                1e-15
-            ));
         }
         assert!(touching > 300, "{touching}");
         // Faces, corners and walls of a bump.
         for k in 0..200 {
             let c = Vector3::new(0.9 + 0.001 * k as f64, 0.0, R + 0.02 - 0.0002 * k as f64);
-            let exact = p.contact(&bump, c, Vector3::y(), R, W);
             p.contact_recorded(&bump, c, Vector3::y(), R, W, 0.006, &mut f);
-            assert!(same_contact(
-                p.contact_replayed(&f, c, Vector3::y(), R, W),
-                exact,
-                1e-15
-            ));
+            assert_replay_exact(&mut p, &f, &bump, c, Vector3::y());
         }
     }
 
@@ -888,13 +895,7 @@ mod tests {
         // A step's worth of travel, and a slight yaw and roll of the axle.
         let c2 = c + Vector3::new(0.004, -0.001, -0.0007);
         let a2 = (a + Vector3::new(0.01, 0.0, -0.01)).normalize();
-        let exact = p.contact(&plane, c2, a2, R, W);
-        assert!(exact.is_some());
-        assert!(same_contact(
-            p.contact_replayed(&f, c2, a2, R, W),
-            exact,
-            1e-15
-        ));
+        assert!(assert_replay_exact(&mut p, &f, &plane, c2, a2).is_some());
         // Ahead of a bump's leading corner, touching it only: the corner stays the nearest
         // element as the wheel moves closer.
         let (xe, h) = (1.0, 0.025);
@@ -907,13 +908,8 @@ mod tests {
             1e-12
         ));
         let c2 = c + Vector3::new(0.003, 0.0, -0.0008);
-        let exact = p.contact(&bump, c2, Vector3::y(), R, W);
+        let exact = assert_replay_exact(&mut p, &f, &bump, c2, Vector3::y());
         assert!(exact.unwrap().penetration > first.unwrap().penetration);
-        assert!(same_contact(
-            p.contact_replayed(&f, c2, Vector3::y(), R, W),
-            exact,
-            1e-15
-        ));
     }
 
     #[test]

@@ -951,21 +951,7 @@ mod tests {
         assert!(pts.len() > n);
     }
 
-    /// The default [`Surface::section_closest`] (the polyline's nearest point), through a
-    /// wrapper that does not override it.
-    struct Polyline<'a>(&'a Heightfield);
-
-    impl Surface for Polyline<'_> {
-        fn height(&self, x: f64, y: f64) -> f64 {
-            self.0.height(x, y)
-        }
-        fn height_gradient(&self, x: f64, y: f64) -> (f64, [f64; 2]) {
-            self.0.height_gradient(x, y)
-        }
-        fn section(&self, o: [f64; 2], d: [f64; 2], s0: f64, s1: f64, out: &mut Vec<[f64; 2]>) {
-            self.0.section(o, d, s0, s1, out)
-        }
-    }
+    use crate::terrain::testing::Polyline;
 
     /// Nearest distance from (0, zc) to the surface along the line by dense sampling of
     /// `height` and a golden-section polish around every local minimum of the samples.

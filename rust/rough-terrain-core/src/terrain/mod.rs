@@ -115,3 +115,25 @@ pub struct SectionClosest {
     /// [`Surface::height_gradient`] there gives it).
     pub gradient: Option<[f64; 2]>,
 }
+
+/// Helpers shared by the terrain tests.
+#[cfg(test)]
+pub(crate) mod testing {
+    use super::Surface;
+
+    /// The default [`Surface::section_closest`] (the polyline's nearest point), through a
+    /// wrapper that does not override it.
+    pub(crate) struct Polyline<'a, S: ?Sized>(pub &'a S);
+
+    impl<S: Surface + ?Sized> Surface for Polyline<'_, S> {
+        fn height(&self, x: f64, y: f64) -> f64 {
+            self.0.height(x, y)
+        }
+        fn height_gradient(&self, x: f64, y: f64) -> (f64, [f64; 2]) {
+            self.0.height_gradient(x, y)
+        }
+        fn section(&self, o: [f64; 2], d: [f64; 2], s0: f64, s1: f64, out: &mut Vec<[f64; 2]>) {
+            self.0.section(o, d, s0, s1, out)
+        }
+    }
+}

@@ -342,6 +342,44 @@ pub(crate) struct PiecePoint {
     pub d2: f64,
 }
 
+/// The nearest of the points offered on one piece, if nearer than the bound it started from.
+struct PieceBest {
+    /// The piece's ends (sa, za, sb, zb).
+    ends: [f64; 4],
+    /// Its midpoint s and half length.
+    sm: f64,
+    half: f64,
+    zc: f64,
+    best: f64,
+    out: Option<PiecePoint>,
+}
+
+impl PieceBest {
+    /// Offers the point at t (about the midpoint, height z, slope zp) on the piece, its ends
+    /// exactly.
+    #[inline(always)]
+    fn offer(&mut self, (t, z, zp): (f64, f64, f64)) {
+        let [sa, za, sb, zb] = self.ends;
+        let (s, z) = if t <= -self.half {
+            (sa, za)
+        } else if t >= self.half {
+            (sb, zb)
+        } else {
+            (self.sm + t, z)
+        };
+        let d2 = s * s + (z - self.zc) * (z - self.zc);
+        if d2 < self.best {
+            self.best = d2;
+            self.out = Some(PiecePoint {
+                s,
+                z,
+                slope: zp,
+                d2,
+            });
+        }
+    }
+}
+
 /// The nearest point to (0, zc) of the piece `p`, if nearer than √best (module docs).
 #[inline(always)]
 pub(crate) fn piece_nearest(p: &Piece, zc: f64, best: f64) -> Option<PiecePoint> {
@@ -375,27 +413,13 @@ pub(crate) fn piece_nearest(p: &Piece, zc: f64, best: f64) -> Option<PiecePoint>
         k,
         c,
     };
-    let mut out: Option<PiecePoint> = None;
-    let mut best = best;
-    // The point at t on the piece (its ends exactly).
-    let mut offer = |(t, z, zp): (f64, f64, f64)| {
-        let (s, z) = if t <= -half {
-            (sa, za)
-        } else if t >= half {
-            (sb, zb)
-        } else {
-            (q.sm + t, z)
-        };
-        let d2 = s * s + (z - zc) * (z - zc);
-        if d2 < best {
-            best = d2;
-            out = Some(PiecePoint {
-                s,
-                z,
-                slope: zp,
-                d2,
-            });
-        }
+    let mut pb = PieceBest {
+        ends: [sa, za, sb, zb],
+        sm: q.sm,
+        half,
+        zc,
+        best,
+        out: None,
     };
     if c == 0.0 {
         // A straight piece: the foot of the perpendicular, clamped to the piece (no division
@@ -406,18 +430,18 @@ pub(crate) fn piece_nearest(p: &Piece, zc: f64, best: f64) -> Option<PiecePoint>
             -(q.sm + k * (q.zm - zc)) / (1.0 + k * k)
         };
         let t = t.clamp(-half, half);
-        offer((t, q.zm + k * t, k));
-        return out;
+        pb.offer((t, q.zm + k * t, k));
+        return pb.out;
     }
     // The piece's point nearest the slice centre (s = 0), about the midpoint.
     let t_ref = (-q.sm).clamp(-half, half);
     // g' >= 1 + 2c·(z - zc) > 0 over the box: convex on the whole piece.
     let worst = if c > 0.0 { zlo } else { zhi };
     if 1.0 + 2.0 * c * (worst - zc) > 0.0 {
-        offer(q.min_convex(zc, -half, half, t_ref));
-        return out;
+        pb.offer(q.min_convex(zc, -half, half, t_ref));
+        return pb.out;
     }
-    split_nearest(&q, [sa, za, sb, zb], zc, best)
+    split_nearest(&q, pb)
 }
 
 /// [`piece_nearest`] where the squared distance may be concave somewhere on the piece (a
@@ -425,36 +449,15 @@ pub(crate) fn piece_nearest(p: &Piece, zc: f64, best: f64) -> Option<PiecePoint>
 /// piece is split there; the concave stretch's minimum lies at its ends.
 #[cold]
 #[inline(never)]
-fn split_nearest(q: &Quad, [sa, za, sb, zb]: [f64; 4], zc: f64, best: f64) -> Option<PiecePoint> {
+fn split_nearest(q: &Quad, mut pb: PieceBest) -> Option<PiecePoint> {
     let (k, c) = (q.k, q.c);
-    let half = 0.5 * (sb - sa);
-    let mut out: Option<PiecePoint> = None;
-    let mut best = best;
-    let mut offer = |(t, z, zp): (f64, f64, f64)| {
-        let (s, z) = if t <= -half {
-            (sa, za)
-        } else if t >= half {
-            (sb, zb)
-        } else {
-            (q.sm + t, z)
-        };
-        let d2 = s * s + (z - zc) * (z - zc);
-        if d2 < best {
-            best = d2;
-            out = Some(PiecePoint {
-                s,
-                z,
-                slope: zp,
-                d2,
-            });
-        }
-    };
+    let (half, zc) = (pb.half, pb.zc);
     let t_ref = (-q.sm).clamp(-half, half);
     let alpha = 1.0 + k * k + 2.0 * c * (q.zm - zc);
     let disc = k * k - alpha * (2.0 / 3.0);
     if disc <= 0.0 {
-        offer(q.min_convex(zc, -half, half, t_ref));
-        return out;
+        pb.offer(q.min_convex(zc, -half, half, t_ref));
+        return pb.out;
     }
     let root = disc.sqrt();
     let (r1, r2) = {
@@ -468,17 +471,17 @@ fn split_nearest(q: &Quad, [sa, za, sb, zb]: [f64; 4], zc: f64, best: f64) -> Op
     // The piece's ends are candidates (the concave stretch may reach them).
     for t in [-half, half] {
         let (_, _, z, zp) = q.g(t, zc);
-        offer((t, z, zp));
+        pb.offer((t, z, zp));
     }
     if r1 > -half {
         let (lo, hi) = (-half, r1.min(half));
-        offer(q.min_convex(zc, lo, hi, t_ref.clamp(lo, hi)));
+        pb.offer(q.min_convex(zc, lo, hi, t_ref.clamp(lo, hi)));
     }
     if r2 < half {
         let (lo, hi) = (r2.max(-half), half);
-        offer(q.min_convex(zc, lo, hi, t_ref.clamp(lo, hi)));
+        pb.offer(q.min_convex(zc, lo, hi, t_ref.clamp(lo, hi)));
     }
-    out
+    pb.out
 }
 
 /// The exact nearest point to (0, zc) of the section of `ground` plus `obstacles` along
