@@ -5,8 +5,9 @@ use std::sync::Arc;
 
 use rough_terrain_core::actuators::drivetrain::DriveCommand;
 use rough_terrain_core::actuators::steering::kinematic_turn_radius;
+use rough_terrain_core::maneuvers::{braking, BrakingConfig};
 use rough_terrain_core::params::RobotParams;
-use rough_terrain_core::terrain::Terrain;
+use rough_terrain_core::terrain::{midpoint_displacement, Heightfield, Terrain};
 use rough_terrain_core::validation::braking_closed_form;
 use rough_terrain_core::vehicle::{Effects, Simulator};
 
@@ -84,4 +85,39 @@ fn slow_turn_follows_the_ackermann_radius() {
         err.abs() < 0.02,
         "radius {radius} vs Ackermann {r_rear}: {err:+.4}"
     );
+}
+
+#[test]
+fn locked_rear_wheels_spin_the_robot_only_with_the_combined_slip_weights() {
+    // Rear lock from 4 m/s on fractal ground (D = 2.5, the study terrain): with the Magic
+    // Formula's G_yκ the sliding rear tires hold little side force and the stop turns into a
+    // spin (146 of 150 terrains turned the robot by more than 0.5 rad in a run of this test's
+    // setup); with the combined-slip weights off the locked tires keep their lateral grip and
+    // the robot stops straight (0 of 150).
+    let yaw_change = |seed: u64, combined_slip: bool| {
+        let hf = midpoint_displacement(8, 2.5, 8.0, 0.05, seed).unwrap();
+        let (nx, ny, d) = (hf.nx(), hf.ny(), hf.spacing());
+        let terrain = Arc::new(Terrain::on_heightfield(
+            Heightfield::new(nx, ny, d, [-1.0, -4.0], hf.into_heights()).unwrap(),
+        ));
+        let effects = Effects {
+            combined_slip,
+            ..Effects::default()
+        };
+        let cfg = BrakingConfig {
+            record_every: 10,
+            ..BrakingConfig::default()
+        };
+        let r = braking(&RobotParams::default(), effects, terrain, &cfg).unwrap();
+        let yaw = r.history.channel("yaw").unwrap();
+        (yaw[yaw.len() - 1] - yaw[0]).abs()
+    };
+    for seed in [1000, 1001, 1002] {
+        let (with, without) = (yaw_change(seed, true), yaw_change(seed, false));
+        eprintln!("seed {seed}: yaw change {with:.3} rad with G_yκ, {without:.3} without");
+        assert!(
+            with > 0.5 && without < 0.1,
+            "seed {seed}: {with} vs {without}"
+        );
+    }
 }

@@ -45,6 +45,11 @@ pub struct Effects {
     pub transient_slip: bool,
     /// Chassis-terrain collision forces.
     pub chassis_contact: bool,
+    /// The Magic Formula's combined-slip weights: lateral force falling with longitudinal slip
+    /// (G_yκ) and longitudinal force with slip angle (G_xα). Off, both weights are 1 (RBX1 =
+    /// RBY1 = 0 make B_xα = B_yκ = 0, so G = cos 0 / cos 0 exactly; the κ-induced side force
+    /// S_Vyκ stays): a locked tire keeps its full lateral grip, as in a pure-slip tire model.
+    pub combined_slip: bool,
 }
 
 impl Default for Effects {
@@ -55,8 +60,22 @@ impl Default for Effects {
             tire_friction: true,
             transient_slip: true,
             chassis_contact: true,
+            combined_slip: true,
         }
     }
+}
+
+/// The robot's tire ([`MagicFormula::for_robot`]), without its combined-slip weights when
+/// that effect is off.
+fn robot_tire(p: &RobotParams, effects: Effects) -> Result<MagicFormula> {
+    let tire = MagicFormula::for_robot(p)?;
+    if effects.combined_slip {
+        return Ok(tire);
+    }
+    let mut c = tire.coefficients().clone();
+    c.set("RBX1", 0.0)?;
+    c.set("RBY1", 0.0)?;
+    MagicFormula::new(c)
 }
 
 /// Everything the equations of motion need, precomputed.
@@ -151,12 +170,49 @@ impl VehicleModel {
             spring_preload,
             static_tire_deflection,
             chassis_points,
-            tire: MagicFormula::for_robot(p)?,
+            tire: robot_tire(p, effects)?,
         })
     }
 
     /// Total mass M = m_v + 4 m_t, kg.
     pub fn total_mass(&self) -> f64 {
         self.body_mass + WHEELS as f64 * self.wheel_mass
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn combined_slip_off_leaves_each_force_at_its_pure_slip_value() {
+        let p = RobotParams::default();
+        let on = VehicleModel::new(&p, Effects::default()).unwrap();
+        let pure = Effects {
+            combined_slip: false,
+            ..Effects::default()
+        };
+        let off = VehicleModel::new(&p, pure).unwrap();
+        let fz = on.tire.nominal_load();
+        for kappa in [-1.0, -0.3, 0.1] {
+            for alpha in [0.05, 0.2, -0.1] {
+                let (f_on, f_off) = (
+                    on.tire.forces(fz, kappa, alpha, 0.0),
+                    off.tire.forces(fz, kappa, alpha, 0.0),
+                );
+                // G_xα = 1: Fx does not feel the slip angle.
+                let fx0 = off.tire.forces(fz, kappa, 0.0, 0.0).fx;
+                assert!((f_off.fx - fx0).abs() < 1e-12 * fz, "{kappa} {alpha}");
+                assert!(f_on.fx.abs() < f_off.fx.abs());
+                // G_yκ = 1: the lateral force departs from its pure-slip value by S_Vyκ only,
+                // which the weighted force shares.
+                let fy0 = off.tire.forces(fz, 0.0, alpha, 0.0).fy;
+                let svyk = f_off.fy - fy0;
+                assert!(
+                    (f_on.fy - svyk).abs() < (f_off.fy - svyk).abs(),
+                    "{kappa} {alpha}"
+                );
+            }
+        }
     }
 }
