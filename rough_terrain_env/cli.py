@@ -12,7 +12,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
-from rough_terrain_env import __version__
+from rough_terrain_env import __version__, _core
 from rough_terrain_env.commands import bench, predict, reproduce, sobol, uncertainty, validate
 
 #: Modules providing subcommands, each with ``register(subparsers) -> None`` that sets
@@ -40,7 +40,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError, _core.RoughTerrainError) as exc:
+        # Bad arguments, unreadable files, and what the core rejects (unknown parameter or
+        # effect names, invalid values, a diverged run): one line naming it, exit status 2.
         print(f"rough-terrain {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

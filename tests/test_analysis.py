@@ -410,3 +410,18 @@ def test_study_terrain_defaults_come_from_the_maneuvers_module():
     assert case["terrain"]["fractal_dimension"] == _core.NOMINAL_ROUGHNESS
     assert batch.inputs_hash(m, np.zeros((1, 11)), np.zeros(1, np.uint64), 4) != \
         batch.inputs_hash(m, np.zeros((1, 11)), np.ones(1, np.uint64), 4)
+
+
+def test_effects_reach_every_run_and_bad_names_fail_before_any_run():
+    plain = ManeuverModel.braking(factors=("ground_friction",), terrain="flat")
+    pure = ManeuverModel.braking(factors=("ground_friction",), terrain="flat",
+                                 effects={"combined_slip": False})
+    assert pure.effects_json == '{"combined_slip": false}'
+    a = evaluate(plain, [[1.0]], progress=False).metric
+    b = evaluate(pure, [[1.0]], progress=False).metric
+    # Without G_yκ the locked rear tires keep their side force: a different, straight stop.
+    assert a[0] != b[0]
+    one = maneuvers.braking(4.0, effects={"combined_slip": False})
+    assert one.stopping_distance == b[0]
+    with pytest.raises(_core.ParseError, match="combined_slp"):
+        ManeuverModel.turning(effects={"combined_slp": False})

@@ -107,3 +107,16 @@ def test_reproduce_writes_report_and_figures(tmp_path):
         assert (tmp_path / "figures" / name).read_bytes()[:8] == PNG
         assert f"figures/{name}" in report
     assert json.loads((tmp_path / "validation.json").read_text())["ditch"][1]["speed"] == 3.2
+
+
+def test_effect_switches(capsys):
+    assert main(["sobol", "--maneuver", "braking", "--n", "2", "--terrain", "fixed",
+                 "--effect", "combined_slip=off", "--json", "-", "--quiet"]) == 0
+    off = json.loads(capsys.readouterr().out)
+    assert off["runs"] == 2 * 13
+    with pytest.raises(SystemExit) as e:
+        main(["uncertainty", "--effect", "combined_slip=maybe"])
+    assert e.value.code == 2
+    assert "NAME=on or NAME=off" in capsys.readouterr().err
+    assert main(["uncertainty", "--n", "3", "--effect", "combined_slp=off", "--quiet"]) == 2
+    assert "combined_slp" in capsys.readouterr().err

@@ -32,7 +32,7 @@ import hashlib
 import json
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -125,6 +125,8 @@ class ManeuverModel:
         stiff: Near-rigid springs of section 4.3.2 (the closed-form check).
         nominal_x: Nominal path x for the turn's eq. 4.1 error.
         nominal_y: Nominal path y.
+        effects_json: Effects switched by name (the core's ``Effects``; e.g. ``{"combined_slip":
+            false}``), the sim-to-real knobs.
     """
 
     maneuver: Literal["braking", "turning"]
@@ -137,12 +139,14 @@ class ManeuverModel:
     stiff: bool = False
     nominal_x: tuple[float, ...] = ()
     nominal_y: tuple[float, ...] = ()
+    effects_json: str = "{}"
 
     @classmethod
     def braking(cls, *, factors: Sequence[str] | None = None, params: Params | None = None,
                 roughness: float | None = None, speed: float = 4.0,
                 terrain: Literal["fractal", "flat"] = "fractal", stiff: bool = False,
                 terrain_settings: dict[str, Any] | None = None,
+                effects: Mapping[str, bool] | None = None,
                 **config: Any) -> ManeuverModel:
         """Emergency braking from ``speed``; outputs stopping distance, stopped, strike.
 
@@ -152,20 +156,21 @@ class ManeuverModel:
         if stiff:
             cfg.setdefault("dt", _core.STIFF_DT)
         return cls._make("braking", factors, params, roughness, cfg, terrain, stiff,
-                         terrain_settings)
+                         terrain_settings, effects)
 
     @classmethod
     def turning(cls, *, factors: Sequence[str] | None = None, params: Params | None = None,
                 roughness: float | None = None, speed: float = 4.0,
                 terrain: Literal["fractal", "flat"] = "fractal",
                 terrain_settings: dict[str, Any] | None = None,
+                effects: Mapping[str, bool] | None = None,
                 **config: Any) -> ManeuverModel:
         """Constant-speed turn at ``speed``; outputs eq. 4.1 path error (against the nominal
         robot's path on flat ground), rollover, heading change, largest roll."""
         cfg = {"speed": speed, **config}
         nx, ny = nominal_path(speed, params, {k: v for k, v in cfg.items() if k != "speed"})
         m = cls._make("turning", factors, params, roughness, cfg, terrain, False,
-                      terrain_settings)
+                      terrain_settings, effects)
         return cls(**{**m.__dict__, "nominal_x": tuple(map(float, nx)),
                       "nominal_y": tuple(map(float, ny))})
 
@@ -173,7 +178,8 @@ class ManeuverModel:
     def _make(cls, maneuver: Literal["braking", "turning"], factors: Sequence[str] | None,
               params: Params | None, roughness: float | None, cfg: dict[str, Any],
               terrain: Literal["fractal", "flat"], stiff: bool,
-              terrain_settings: dict[str, Any] | None) -> ManeuverModel:
+              terrain_settings: dict[str, Any] | None,
+              effects: Mapping[str, bool] | None = None) -> ManeuverModel:
         table = [f.name for f in factor_table()]
         names = tuple(table if factors is None else factors)
         unknown = [n for n in names if n not in table]
@@ -189,10 +195,15 @@ class ManeuverModel:
                     "amplitude": maneuvers.STUDY_TERRAIN_AMPLITUDE,
                     "origin": [-1.0, -maneuvers.STUDY_TERRAIN_SIZE / 2]}
         settings.update(terrain_settings or {})
-        return cls(maneuver, names, p.to_json(),
-                   float(_core.NOMINAL_ROUGHNESS if roughness is None else roughness),
-                   json.dumps(cfg, sort_keys=True), terrain, json.dumps(settings, sort_keys=True),
-                   stiff)
+        model = cls(maneuver, names, p.to_json(),
+                    float(_core.NOMINAL_ROUGHNESS if roughness is None else roughness),
+                    json.dumps(cfg, sort_keys=True), terrain,
+                    json.dumps(settings, sort_keys=True), stiff,
+                    effects_json=json.dumps(dict(effects or {}), sort_keys=True))
+        # Bad settings (an unknown effect, a config key, a terrain field) fail here, not per run.
+        nominal = {f.name: f.nominal for f in factor_table(p)}
+        _core.check_case_json(model.cases([[nominal[n] for n in names]], [0])[0])
+        return model
 
     @property
     def outputs(self) -> tuple[str, ...]:
@@ -218,8 +229,8 @@ class ManeuverModel:
                 terrain = '{"kind":"flat"}'
             else:
                 terrain = json.dumps(maneuvers.fractal(d, int(seed), **settings))
-            out.append(f'{{"params":{params_json},"effects":{{}},"terrain":{terrain},'
-                       f'"maneuver":{manoeuvre}}}')
+            out.append(f'{{"params":{params_json},"effects":{self.effects_json},'
+                       f'"terrain":{terrain},"maneuver":{manoeuvre}}}')
         return out
 
     def metrics(self, results: Sequence[Any]) -> tuple[np.ndarray, list[str]]:

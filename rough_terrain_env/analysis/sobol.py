@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -357,7 +357,7 @@ def maneuver_study(maneuver: Literal["braking", "turning"], n: int = 1024, *, se
                    terrain: TerrainMode = "random", terrain_seed: int = 0,
                    terrain_runs: int = 0, speed: float = 4.0, params: Params | None = None,
                    factors: Sequence[str] | None = None, conf_level: float = 0.95,
-                   **engine: Any) -> SobolResult:
+                   effects: Mapping[str, bool] | None = None, **engine: Any) -> SobolResult:
     """Section 4.3.3: total (and first-order) indices of the Table 4.1 factors for braking
     (stopping distance) or turning (eq. 4.1 path error) on fractal terrain.
 
@@ -370,6 +370,7 @@ def maneuver_study(maneuver: Literal["braking", "turning"], n: int = 1024, *, se
             index is the share of the variance the realisation alone carries.
         terrain_runs: If > 0, also run the nominal robot on that many realisations and report
             ``terrain_share``: their variance over the study's output variance.
+        effects: Model effects switched by name (``{"combined_slip": False}``).
         engine: Options of :func:`~rough_terrain_env.analysis.batch.evaluate`; with
             ``out_dir`` the study's batch and the terrain runs get subfolders of it.
     """
@@ -388,7 +389,7 @@ def maneuver_study(maneuver: Literal["braking", "turning"], n: int = 1024, *, se
     k = len(names)
     seeds = terrain_seeds(x, terrain, seed=seed, terrain_seed=terrain_seed)
     build = ManeuverModel.braking if maneuver == "braking" else ManeuverModel.turning
-    m = build(factors=names, params=params, speed=speed, terrain="fractal")
+    m = build(factors=names, params=params, speed=speed, terrain="fractal", effects=effects)
     base_dir = engine.pop("out_dir", None)
 
     def sub(tag: str) -> str | None:

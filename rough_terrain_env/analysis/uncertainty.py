@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -203,7 +203,8 @@ def _asymptote(levels: list[LevelResult], terrain: np.ndarray | None, kind: Fit
 def study(maneuver: Literal["braking", "turning"], *, levels: Sequence[float] = LEVELS,
           n: int = 1000, seed: int = 0, terrain_runs: int = 0, decompose: bool = False,
           terrain_seed: int = 0, speed: float = 4.0, params: Params | None = None,
-          fit: Fit | None = None, **engine: Any) -> UncertaintyResult:
+          fit: Fit | None = None, effects: Mapping[str, bool] | None = None,
+          **engine: Any) -> UncertaintyResult:
     """Section 4.4: ``n`` runs at each level of ``levels``.
 
     Args:
@@ -212,6 +213,7 @@ def study(maneuver: Literal["braking", "turning"], *, levels: Sequence[float] = 
         decompose: Also run each level's samples on the one realisation ``terrain_seed`` (the
             parameters-only spread; doubles the runs).
         fit: ``"normal"`` or ``"beta"`` (default: normal for braking, beta for turning).
+        effects: Model effects switched by name (``{"combined_slip": False}``).
         engine: Options of :func:`~rough_terrain_env.analysis.batch.evaluate`; with
             ``out_dir`` each batch gets its own subfolder.
     """
@@ -223,7 +225,7 @@ def study(maneuver: Literal["braking", "turning"], *, levels: Sequence[float] = 
     start = time.perf_counter()
     infos = factor_table(params)
     build = ManeuverModel.braking if maneuver == "braking" else ManeuverModel.turning
-    model = build(factors=[f.name for f in infos], params=params, speed=speed)
+    model = build(factors=[f.name for f in infos], params=params, speed=speed, effects=effects)
     rng = np.random.default_rng([seed, 4, 4])
     base_dir = engine.pop("out_dir", None)
 

@@ -43,6 +43,26 @@ def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def _effect(text: str) -> tuple[str, bool]:
+    name, sep, value = text.partition("=")
+    if not sep or value not in ("on", "off"):
+        raise argparse.ArgumentTypeError(f"expected NAME=on or NAME=off, got {text!r}")
+    return name, value == "on"
+
+
+def add_effect_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--effect NAME=on|off``, repeatable: the core's switchable effects (``Effects`` in
+    ``vehicle/model.rs``), for sim-to-real studies."""
+    parser.add_argument("--effect", type=_effect, action="append", default=[],
+                        metavar="NAME=on|off",
+                        help="switch a model effect, e.g. combined_slip=off (repeatable)")
+
+
+def effects_option(args: argparse.Namespace) -> dict[str, bool]:
+    """The ``--effect`` switches as a dict."""
+    return dict(args.effect)
+
+
 def _print(result: dict[str, Any]) -> None:
     print(f"{result['model']}, {result['maneuver']}: n = {result['n']}, {result['runs']} runs, "
           f"{result['wall_time']:.1f} s")
@@ -69,7 +89,8 @@ def _sobol(args: argparse.Namespace) -> int:
     else:
         r = sobol.maneuver_study(args.maneuver, args.n, seed=args.seed, terrain=args.terrain,
                                  terrain_seed=args.terrain_seed, terrain_runs=args.terrain_runs,
-                                 speed=args.speed, **engine_options(args))
+                                 speed=args.speed, effects=effects_option(args),
+                                 **engine_options(args))
     result = r.to_dict()
     if args.json:
         write_json(args.json, result)
@@ -104,4 +125,5 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     parser.add_argument("--json", metavar="PATH", help="write the indices as JSON (- for stdout)")
     parser.add_argument("--figure", metavar="PNG", help="write a bar chart")
     add_engine_arguments(parser)
+    add_effect_arguments(parser)
     parser.set_defaults(func=_sobol)

@@ -12,7 +12,12 @@ from pathlib import Path
 from typing import Any
 
 from rough_terrain_env.commands._output import write_json
-from rough_terrain_env.commands.sobol import add_engine_arguments, engine_options
+from rough_terrain_env.commands.sobol import (
+    add_effect_arguments,
+    add_engine_arguments,
+    effects_option,
+    engine_options,
+)
 
 
 def _levels(text: str) -> tuple[float, ...]:
@@ -47,7 +52,8 @@ def _uncertainty(args: argparse.Namespace) -> int:
     r = uncertainty.study(args.maneuver, levels=args.levels or uncertainty.LEVELS, n=args.n,
                           seed=args.seed,
                           terrain_runs=args.terrain_runs, decompose=args.decompose,
-                          speed=args.speed, **engine_options(args))
+                          speed=args.speed, effects=effects_option(args),
+                          **engine_options(args))
     result = r.to_dict()
     if args.json:
         write_json(args.json, result)
@@ -81,4 +87,5 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     parser.add_argument("--json", metavar="PATH", help="write the result as JSON (- for stdout)")
     parser.add_argument("--figure-dir", metavar="DIR", help="write the figures here")
     add_engine_arguments(parser)
+    add_effect_arguments(parser)
     parser.set_defaults(func=_uncertainty, levels=None)

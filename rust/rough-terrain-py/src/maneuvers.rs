@@ -70,6 +70,13 @@ fn result_dict<'py>(py: Python<'py>, r: CaseResult) -> PyResult<Bound<'py, PyDic
     Ok(d)
 }
 
+/// Parses a case (JSON text) without running it: raises the error running it would raise for
+/// malformed or unknown fields.
+#[pyfunction]
+fn check_case_json(case: &str) -> PyResult<()> {
+    parse_case(case).map(|_| ())
+}
+
 /// Runs one case (JSON text) with the GIL released; returns its result dict.
 #[pyfunction]
 fn run_case_json<'py>(py: Python<'py>, case: &str) -> PyResult<Bound<'py, PyDict>> {
@@ -121,6 +128,7 @@ fn path_error(x: Vec<f64>, y: Vec<f64>, x_nominal: Vec<f64>, y_nominal: Vec<f64>
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_obstacle_params_json, m)?)?;
     m.add_function(wrap_pyfunction!(path_error, m)?)?;
+    m.add_function(wrap_pyfunction!(check_case_json, m)?)?;
     m.add_function(wrap_pyfunction!(run_case_json, m)?)?;
     m.add_function(wrap_pyfunction!(run_batch_json, m)?)?;
     Ok(())
