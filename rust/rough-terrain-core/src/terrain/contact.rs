@@ -116,13 +116,13 @@ impl Default for WheelProbe {
 
 impl WheelProbe {
     /// A probe with `slices` sections across the width: odd, at least 3 (so that both edges and
-    /// the middle are sampled).
+    /// the middle are sampled), at most [`MAX_SLICES`] (what [`PatchFeatures`] holds).
     pub fn new(slices: usize) -> Result<Self> {
-        if slices < 3 || slices % 2 == 0 {
+        if slices < 3 || slices % 2 == 0 || slices > MAX_SLICES {
             return Err(SimError::invalid(
                 "slices",
                 slices,
-                "must be odd and at least 3",
+                format!("must be odd, at least 3 and at most {MAX_SLICES}"),
             ));
         }
         Ok(Self {
@@ -153,7 +153,7 @@ impl WheelProbe {
 
     /// [`WheelProbe::contact`], also recording in `features` the element of the surface each
     /// slice found within `radius + margin` (m), for [`WheelProbe::contact_replayed`] while the
-    /// wheel stays within `margin` of here. At most [`MAX_RECORDED_SLICES`] slices.
+    /// wheel stays within `margin` of here.
     #[allow(clippy::too_many_arguments)]
     pub fn contact_recorded<S: Surface + ?Sized>(
         &mut self,
@@ -225,10 +225,6 @@ impl WheelProbe {
         let (heading, lateral) = heading_of(axle);
         let dir = [heading.x, heading.y];
         let n = self.slice_count(width);
-        assert!(
-            features.is_none() || n <= MAX_RECORDED_SLICES,
-            "at most {MAX_RECORDED_SLICES} slices are recorded"
-        );
         // A slice's depth is along its 3-D normal, d = |C - Q|²/|n'| >= |C - Q|/√(1 + m_l²):
         // on a lateral slope m_l a slice touches while its in-section distance is up to
         // r·√(1 + m_l²). The search reaches that far for slopes up to 45° (m_l = 1), so that
@@ -374,8 +370,8 @@ impl Patch {
     }
 }
 
-/// Most slices whose elements [`PatchFeatures`] holds.
-pub const MAX_RECORDED_SLICES: usize = 7;
+/// Most slices of a probe (and so of the elements [`PatchFeatures`] holds).
+pub const MAX_SLICES: usize = 7;
 
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 enum FeatureKind {
@@ -403,7 +399,7 @@ struct SliceFeature {
 /// The elements the slices of one wheel found ([`WheelProbe::contact_recorded`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PatchFeatures {
-    slices: [SliceFeature; MAX_RECORDED_SLICES],
+    slices: [SliceFeature; MAX_SLICES],
 }
 
 #[cfg(test)]
@@ -952,6 +948,7 @@ mod tests {
     #[test]
     fn slices_must_be_odd_and_at_least_three() {
         assert!(WheelProbe::new(1).is_err());
+        assert!(WheelProbe::new(MAX_SLICES + 2).is_err());
         let e = WheelProbe::new(4).unwrap_err().to_string();
         assert!(e.contains("slices") && e.contains('4'), "{e}");
         assert_eq!(WheelProbe::new(7).unwrap().slices(), 7);
