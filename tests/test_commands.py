@@ -28,8 +28,13 @@ def test_validate_rejects_bad_numbers(capsys):
 
 
 def test_bench_reports_throughput(capsys):
-    assert main(["bench", "--steps", "300", "--threads", "1", "--json", "-"]) == 0
+    assert main(["bench", "--steps", "300", "--threads", "1", "--repeats", "3", "--json",
+                 "-"]) == 0
     result = json.loads(capsys.readouterr().out)
-    assert result["substeps_per_second_per_core"] > 0
+    assert result["substeps_per_second_per_core"] > 0 and result["repeats"] == 3
+    lo, hi = result["substeps_per_second_per_core_range"]
+    assert lo <= result["substeps_per_second_per_core"] <= hi
     assert result["realtime_factor_per_core"] == result["substeps_per_second_per_core"] * 1e-3
     assert result["bytes_per_simulator"] < 1_000_000
+    assert main(["bench", "--repeats", "0"]) == 2
+    assert "repeats" in capsys.readouterr().err

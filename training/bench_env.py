@@ -27,7 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 import rough_terrain_env  # noqa: F401 (registers the IDs)
-from rough_terrain_env import _core
+from rough_terrain_env.commands.bench import measure as measure_physics
 from rough_terrain_env.envs import ENV_IDS
 from rough_terrain_env.envs.vector import RoughTerrainVectorEnv
 
@@ -115,7 +115,7 @@ def bench_vector(task: str, num_envs: int, threads: int, iters: int) -> dict[str
 
 def bench_physics(threads: int) -> dict[str, float]:
     """The simulator's substep rate (the bound on all of the above)."""
-    t = json.loads(_core.throughput_json(20_000, threads))
+    t = measure_physics(20_000, threads)
     return {
         "physics_substeps_per_s_per_core": t["substeps_per_second_per_core"],
         "physics_parallel_substeps_per_s": t["parallel_substeps_per_second"],

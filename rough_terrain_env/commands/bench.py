@@ -16,17 +16,20 @@ from rough_terrain_env import _core
 from rough_terrain_env.commands._output import write_json
 
 
-def measure(steps: int = 20_000, threads: int | None = None) -> dict[str, Any]:
-    """Throughput as a dict (see the core's ``throughput::Throughput``)."""
+def measure(steps: int = 20_000, threads: int | None = None, repeats: int = 5) -> dict[str, Any]:
+    """Throughput as a dict (see the core's ``throughput::Throughput``): medians over
+    ``repeats`` single and parallel timings taken in turn, with their ranges."""
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
+    if repeats < 1:
+        raise ValueError(f"repeats must be >= 1, got {repeats}")
     n = threads if threads is not None else (os.cpu_count() or 1)
-    result: dict[str, Any] = json.loads(_core.throughput_json(steps, n))
+    result: dict[str, Any] = json.loads(_core.throughput_json(steps, n, repeats))
     return result
 
 
 def _bench(args: argparse.Namespace) -> int:
-    result = measure(args.steps, args.threads)
+    result = measure(args.steps, args.threads, args.repeats)
     if args.json:
         write_json(args.json, result)
     else:
@@ -41,4 +44,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     parser.add_argument("--json", metavar="PATH", help="write the result as JSON (- for stdout)")
     parser.add_argument("--steps", type=int, default=20_000, help="steps per simulator")
     parser.add_argument("--threads", type=int, default=None, help="workers (default: all cores)")
+    parser.add_argument("--repeats", type=int, default=5,
+                        help="timings of each kind, taken in turn; medians are reported")
     parser.set_defaults(func=_bench)

@@ -21,8 +21,10 @@ use crate::vehicle::{Effects, Simulator};
 /// Measured throughput.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Throughput {
-    /// Integrator steps per second on one core.
+    /// Integrator steps per second on one core (median over the repeats).
     pub substeps_per_second_per_core: f64,
+    /// Its smallest and largest value over the repeats.
+    pub substeps_per_second_per_core_range: [f64; 2],
     /// Simulated seconds per wall-clock second on one core.
     pub realtime_factor_per_core: f64,
     /// Integrator step, s.
@@ -31,8 +33,12 @@ pub struct Throughput {
     pub steps: u64,
     /// Workers of the parallel run.
     pub threads: usize,
-    /// Aggregate steps per second of the parallel run.
+    /// Timings of each kind, taken in turn.
+    pub repeats: usize,
+    /// Aggregate steps per second of the parallel run (median over the repeats).
     pub parallel_substeps_per_second: f64,
+    /// Its smallest and largest value over the repeats.
+    pub parallel_substeps_per_second_range: [f64; 2],
     /// parallel / (threads x single): 1 is perfect scaling.
     pub parallel_efficiency: f64,
     /// Bytes one simulator holds besides its shared terrain.
@@ -95,45 +101,68 @@ fn run(sim: &mut Simulator<Terrain>, steps: u64) -> Result<f64> {
     Ok(start.elapsed().as_secs_f64())
 }
 
-/// Times one simulator for `steps` steps, then `threads` simulators side by side.
-pub fn measure(steps: u64, threads: usize) -> Result<Throughput> {
+/// Times one simulator for `steps` steps, then `threads` simulators side by side, `repeats`
+/// times in turn (so a drift of the machine's speed touches both alike); reports medians.
+pub fn measure(steps: u64, threads: usize, repeats: usize) -> Result<Throughput> {
     if steps == 0 {
         return Err(SimError::invalid("steps", steps, "must be >= 1"));
     }
     if threads == 0 {
         return Err(SimError::invalid("threads", threads, "must be >= 1"));
     }
+    if repeats == 0 {
+        return Err(SimError::invalid("repeats", repeats, "must be >= 1"));
+    }
     let terrain = reference_terrain()?;
     let mut sim = reference_simulator(terrain.clone())?;
     run(&mut sim, steps.min(500))?; // warm caches
-    let single = run(&mut sim, steps)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| SimError::invalid("threads", threads, e.to_string()))?;
-    let wall = pool.install(|| -> Result<f64> {
-        let mut sims: Vec<_> = (0..threads)
-            .map(|_| reference_simulator(terrain.clone()))
-            .collect::<Result<_>>()?;
-        let start = Instant::now();
-        sims.par_iter_mut()
-            .map(|s| run(s, steps).map(|_| ()))
-            .collect::<Result<Vec<()>>>()?;
-        Ok(start.elapsed().as_secs_f64())
-    })?;
-    let per_core = steps as f64 / single;
-    let parallel = (threads as u64 * steps) as f64 / wall;
+    let mut sims: Vec<_> = (0..threads)
+        .map(|_| reference_simulator(terrain.clone()))
+        .collect::<Result<_>>()?;
+    let (mut single, mut parallel) = (Vec::new(), Vec::new());
+    for _ in 0..repeats {
+        single.push(steps as f64 / run(&mut sim, steps)?);
+        let wall = pool.install(|| -> Result<f64> {
+            let start = Instant::now();
+            sims.par_iter_mut()
+                .map(|s| run(s, steps).map(|_| ()))
+                .collect::<Result<Vec<()>>>()?;
+            Ok(start.elapsed().as_secs_f64())
+        })?;
+        parallel.push((threads as u64 * steps) as f64 / wall);
+    }
+    let (per_core, per_core_range) = median_and_range(&mut single);
+    let (par, par_range) = median_and_range(&mut parallel);
     Ok(Throughput {
         substeps_per_second_per_core: per_core,
+        substeps_per_second_per_core_range: per_core_range,
         realtime_factor_per_core: per_core * sim.dt(),
         dt: sim.dt(),
         steps,
         threads,
-        parallel_substeps_per_second: parallel,
-        parallel_efficiency: parallel / (threads as f64 * per_core),
+        repeats,
+        parallel_substeps_per_second: par,
+        parallel_substeps_per_second_range: par_range,
+        parallel_efficiency: par / (threads as f64 * per_core),
         bytes_per_simulator: sim.memory_bytes(),
         terrain_bytes: std::mem::size_of::<Terrain>() + terrain_heap_bytes(&terrain),
     })
+}
+
+/// Median (the mean of the middle two for an even count) and [min, max].
+fn median_and_range(v: &mut [f64]) -> (f64, [f64; 2]) {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    let median = if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    };
+    (median, [v[0], v[n - 1]])
 }
 
 fn terrain_heap_bytes(t: &Terrain) -> usize {

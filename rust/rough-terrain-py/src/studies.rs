@@ -24,9 +24,9 @@ fn validate_closed_form_json(
 
 /// Whole-simulator throughput (JSON), with the GIL released.
 #[pyfunction]
-fn throughput_json(py: Python<'_>, steps: u64, threads: usize) -> PyResult<String> {
+fn throughput_json(py: Python<'_>, steps: u64, threads: usize, repeats: usize) -> PyResult<String> {
     let t = py
-        .detach(|| rough_terrain_core::throughput::measure(steps, threads))
+        .detach(|| rough_terrain_core::throughput::measure(steps, threads, repeats))
         .py()?;
     Ok(serde_json::to_string(&t).expect("serialises"))
 }
