@@ -109,6 +109,15 @@ def test_reproduce_writes_report_and_figures(tmp_path):
     assert json.loads((tmp_path / "validation.json").read_text())["ditch"][1]["speed"] == 3.2
 
 
+def test_reproduce_braking_gap(tmp_path):
+    assert main(["reproduce", "--out", str(tmp_path), "--only", "braking-gap", "--quiet"]) == 0
+    assert "departs from the thesis" in (tmp_path / "report.md").read_text()
+    gap = json.loads((tmp_path / "braking_gap.json").read_text())
+    full, pure = gap["MF 5.2, combined slip (default)"], gap["combined-slip weights off"]
+    # Without the weights the robot stops straight: a much narrower band, as in the thesis.
+    assert pure["width_99"] < 0.5 * full["width_99"]
+
+
 def test_effect_switches(capsys):
     assert main(["sobol", "--maneuver", "braking", "--n", "2", "--terrain", "fixed",
                  "--effect", "combined_slip=off", "--json", "-", "--quiet"]) == 0

@@ -172,12 +172,16 @@ def _asymptote(levels: list[LevelResult], terrain: np.ndarray | None, kind: Fit
     u = np.array([lv.u for lv in levels])
     w = np.array([lv.width for lv in levels])
     var = np.array([lv.std**2 for lv in levels])
-    # w² = w0² + c² u²: a straight line in (u², w²), intercept clipped at 0.
-    slope, intercept = np.polyfit(u**2, w**2, 1)
+    # w² = w0² + c² u²: a straight line in (u², w²), intercept clipped at 0; it needs two
+    # distinct levels (NaN otherwise).
+    if len(np.unique(u)) >= 2:
+        slope, intercept = np.polyfit(u**2, w**2, 1)
+    else:
+        slope = intercept = float("nan")
     out: dict[str, Any] = {
         "model": "width^2 = w0^2 + c^2 u^2",
-        "w0": float(np.sqrt(max(intercept, 0.0))),
-        "c": float(np.sqrt(max(slope, 0.0))),
+        "w0": float(np.sqrt(max(intercept, 0.0))) if np.isfinite(intercept) else float("nan"),
+        "c": float(np.sqrt(max(slope, 0.0))) if np.isfinite(slope) else float("nan"),
     }
     if terrain is not None:
         t = terrain[np.isfinite(terrain)]

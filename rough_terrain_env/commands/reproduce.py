@@ -280,6 +280,37 @@ def _uncertainty(rep: _Report, sizes: Sizes) -> None:
     write_json(str(rep.out / "uncertainty.json"), record)
 
 
+def _braking_gap(rep: _Report, sizes: Sizes) -> None:
+    """Where the braking study departs from the thesis: the same u = 0.02 runs with and
+    without the Magic Formula's combined-slip weights (``Effects::combined_slip``)."""
+    from rough_terrain_env.analysis import uncertainty
+
+    start = time.perf_counter()
+    rep.add("## Where the braking band departs from the thesis", "",
+            "The thesis finds normal stopping distances with a band of about 0.25 m as u -> 0 "
+            "(figures 4.10-4.11). The same u = 0.02 braking runs (same samples and terrain "
+            f"seeds, n = {sizes.uncertainty_n}) with the full MF 5.2 tire and with its "
+            "combined-slip weights G_xα, G_yκ switched off (a locked tire keeping its full side "
+            "force):", "",
+            "| tire model | mean (m) | std (m) | 99 % width (m) | KS p (normal) |",
+            "|---|---|---|---|---|")
+    record: dict[str, Any] = {}
+    for label, effects in (("MF 5.2, combined slip (default)", {}),
+                           ("combined-slip weights off", {"combined_slip": False})):
+        r = uncertainty.study("braking", levels=[0.02], n=sizes.uncertainty_n, effects=effects,
+                              **rep.chunks(f"braking_gap_{len(record)}"))
+        lv = r.to_dict()["levels"][0]
+        record[label] = lv
+        rep.add(f"| {label} | {lv['mean']:.4g} | {lv['std']:.3g} | {lv['width_99']:.3g} | "
+                f"{lv['ks_pvalue']:.2f} |")
+    rep.add("", "With the weights the sliding rear tires lose their side force and the stop "
+            "turns into a spin whose outcome the terrain decides; without them the robot stops "
+            "straight and the distribution is the thesis's. Its ADAMS runs behave as if the "
+            "locked tires kept their lateral grip.", "")
+    write_json(str(rep.out / "braking_gap.json"), record)
+    rep.time("braking gap", start)
+
+
 def _prediction(rep: _Report, sizes: Sizes) -> None:
     from rough_terrain_env.analysis import figures, predict
 
@@ -320,7 +351,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             f"{os.cpu_count()} cores. Every number below comes from this run.", "")
     steps = {"validation": _validation, "closed-form": lambda r, s: _closed_form_rows(r),
              "sobol-check": _sobol_check, "sobol": _sobol_maneuvers,
-             "uncertainty": _uncertainty, "predict": _prediction}
+             "uncertainty": _uncertainty, "braking-gap": _braking_gap, "predict": _prediction}
     chosen = args.only or list(steps)
     for name in chosen:
         steps[name](rep, sizes)
@@ -343,7 +374,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     parser.add_argument("--full", action="store_true", help="use the thesis's sample sizes")
     parser.add_argument("--only", nargs="+", metavar="STUDY",
                         choices=("validation", "closed-form", "sobol-check", "sobol",
-                                 "uncertainty", "predict"),
+                                 "uncertainty", "braking-gap", "predict"),
                         help="run only these studies")
     parser.add_argument("--threads", type=int, default=None, help="workers (default: all cores)")
     parser.add_argument("--backend", choices=("local", "ray"), default="local")
