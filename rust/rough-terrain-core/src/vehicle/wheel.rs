@@ -72,7 +72,7 @@ impl Default for ContactScratch {
 }
 
 impl ContactScratch {
-    /// The contact of wheel `wheel` in the current pass.
+    /// The contact of wheel `wheel` (centre velocity `vel`, world axes) in the current pass.
     #[allow(clippy::too_many_arguments)]
     fn wheel_contact<S: Surface + ?Sized>(
         &mut self,
@@ -80,7 +80,7 @@ impl ContactScratch {
         wheel: usize,
         centre: Vector3<f64>,
         axle: Vector3<f64>,
-        speed: f64,
+        vel: &Vector3<f64>,
         radius: f64,
         width: f64,
     ) -> Option<WheelContact> {
@@ -88,7 +88,7 @@ impl ContactScratch {
             ContactPass::Search => self.probe.contact(terrain, centre, axle, radius, width),
             ContactPass::Record => {
                 // Twice the step's travel, plus 0.1 mm: the slices' reach over the step.
-                let margin = 2.0 * speed * self.dt + 1e-4;
+                let margin = 2.0 * vel.norm() * self.dt + 1e-4;
                 self.replayable[wheel] =
                     !terrain.sharp_features_within(centre.x, centre.y, radius + width + margin);
                 self.probe.contact_recorded(
@@ -240,7 +240,7 @@ pub fn wheel_ground_force<S: Surface + ?Sized>(
         wheel,
         *centre,
         *axle,
-        vel.norm(),
+        vel,
         p.wheel.radius,
         p.wheel.width,
     ) else {
