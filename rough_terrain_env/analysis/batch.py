@@ -180,7 +180,9 @@ class ManeuverModel:
               terrain: Literal["fractal", "flat"], stiff: bool,
               terrain_settings: dict[str, Any] | None,
               effects: Mapping[str, bool] | None = None) -> ManeuverModel:
-        table = [f.name for f in factor_table()]
+        p = params if params is not None else Params.defaults()
+        nominal = {f.name: f.nominal for f in factor_table(p)}
+        table = list(nominal)
         names = tuple(table if factors is None else factors)
         unknown = [n for n in names if n not in table]
         if unknown:
@@ -189,7 +191,6 @@ class ManeuverModel:
             raise ValueError(f"factors repeat a name: {list(names)}")
         if terrain not in ("fractal", "flat"):
             raise ValueError(f"terrain must be `fractal` or `flat`, got {terrain!r}")
-        p = params if params is not None else Params.defaults()
         settings = {"iterations": maneuvers.STUDY_TERRAIN_ITERATIONS,
                     "size": maneuvers.STUDY_TERRAIN_SIZE,
                     "amplitude": maneuvers.STUDY_TERRAIN_AMPLITUDE,
@@ -201,7 +202,6 @@ class ManeuverModel:
                     json.dumps(settings, sort_keys=True), stiff,
                     effects_json=json.dumps(dict(effects or {}), sort_keys=True))
         # Bad settings (an unknown effect, a config key, a terrain field) fail here, not per run.
-        nominal = {f.name: f.nominal for f in factor_table(p)}
         _core.check_case_json(model.cases([[nominal[n] for n in names]], [0])[0])
         return model
 
