@@ -181,8 +181,9 @@ def braking(
     """Emergency braking (section 4.2.1): rear wheels locked from ``speed`` (m/s).
 
     Extra keyword arguments go to ``BrakingConfig`` (``settle_time``, ``stop_speed``,
-    ``max_time``, ``dt``, ``record_every``, ``start``, ``heading``, ``contact_update``:
-    ``"per_step"``, the default, or ``"every_evaluation"``).
+    ``max_time``, ``dt``, ``record_every``, ``start``, ``heading``, ``integrator``:
+    ``"midpoint"``, the default, or ``"runge_kutta4"``; ``contact_update``: ``"per_step"``,
+    the default, or ``"every_evaluation"``). The stop is the end of the forward motion.
     """
     text = case("braking", {"speed": speed, **config}, params=params, overrides=overrides,
                 terrain=terrain, effects=effects)
@@ -205,7 +206,8 @@ def turning(
 
     The path error is measured against ``nominal``; by default the same command with the
     default parameters on flat ground (the thesis's "nominal path"). Extra keyword arguments
-    go to ``TurningConfig`` (``theta_max``, ``rise_time``, ``hold_time``, ``samples``, ...).
+    go to ``TurningConfig`` (``theta_max``, ``rise_time``, ``hold_time``, ``samples``,
+    ``integrator``, ...).
     """
     cfg = {"speed": speed, **config}
     text = case("turning", cfg, params=params, overrides=overrides, terrain=terrain,
@@ -236,7 +238,7 @@ def traverse(
     """Obstacle traversal (sections 3.2-3.5) from rest at approach ``speed`` (m/s).
 
     Extra keyword arguments go to ``TraverseConfig`` (sensor stages, windows, ``dt``,
-    ``contact_update``, ...).
+    ``integrator``, ``contact_update``, ...).
     """
     cfg = {"speed": speed, "drive": drive, "seed": seed, "obstacle_x": 0.0, **config}
     text = case("traverse", cfg, params=params, overrides=overrides,

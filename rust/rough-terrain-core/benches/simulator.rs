@@ -1,6 +1,7 @@
 //! Whole-simulator benchmarks: one integrator step of the reference workload (`throughput`:
-//! eq. 3.2 speed control at 3 m/s with a steering sweep on MPD terrain of D = 2.3, default
-//! RK4 step of 1 ms), and one complete emergency-braking run on that terrain.
+//! eq. 3.2 speed control at 3 m/s with a steering sweep on MPD terrain of D = 2.3, 1 ms step)
+//! with the default midpoint scheme and with RK4, and one complete emergency-braking run on
+//! that terrain.
 
 use std::hint::black_box;
 
@@ -8,20 +9,26 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rough_terrain_core::maneuvers::{braking, BrakingConfig};
 use rough_terrain_core::params::RobotParams;
 use rough_terrain_core::throughput::{reference_simulator, reference_step, reference_terrain};
-use rough_terrain_core::vehicle::Effects;
+use rough_terrain_core::vehicle::{Effects, Integrator};
 
 fn step(c: &mut Criterion) {
     let terrain = reference_terrain().unwrap();
-    let mut sim = reference_simulator(terrain).unwrap();
-    let mut k = 0u64;
     let mut g = c.benchmark_group("simulator");
     g.throughput(Throughput::Elements(1));
-    g.bench_function("rk4_step_1ms_fractal_d23", |b| {
-        b.iter(|| {
-            reference_step(black_box(&mut sim), k).unwrap();
-            k += 1;
-        })
-    });
+    for (name, integrator) in [
+        ("midpoint_step_1ms_fractal_d23", Integrator::Midpoint),
+        ("rk4_step_1ms_fractal_d23", Integrator::RungeKutta4),
+    ] {
+        let mut sim = reference_simulator(terrain.clone()).unwrap();
+        sim.set_integrator(integrator);
+        let mut k = 0u64;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                reference_step(black_box(&mut sim), k).unwrap();
+                k += 1;
+            })
+        });
+    }
     g.finish();
 }
 

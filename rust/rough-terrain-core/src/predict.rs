@@ -28,6 +28,7 @@ use crate::actuators::drivetrain::DriveCommand;
 use crate::actuators::steering::step_steer_command;
 use crate::batch::TerrainSpec;
 use crate::error::{check_finite, check_positive, Result, SimError};
+use crate::maneuvers::braking::{horizontal_velocity, ForwardStop};
 use crate::params::RobotParams;
 use crate::terrain::Terrain;
 use crate::vehicle::{Effects, Simulator, Snapshot};
@@ -214,7 +215,9 @@ pub struct RunOutcome {
     pub path_y: Vec<f64>,
     /// Where the run ended (the stop, the rollover, the divergence or the horizon), m.
     pub end: [f64; 2],
-    /// Whether the horizontal speed fell below `stop_speed` within the horizon.
+    /// Whether the robot stopped within the horizon: for [`Candidate::Brake`] its forward motion
+    /// fell below `stop_speed` (as [`crate::maneuvers::braking`] ends a stop), for the others
+    /// its horizontal speed did.
     pub stopped: bool,
     /// Time of the stop after the snapshot, s (NaN if it did not stop).
     pub stop_time: f64,
@@ -355,6 +358,9 @@ fn run_one(
             *hit |= footprint_touches([p[0], p[1]], yaw, half_length, half_width, o);
         }
     };
+    // The straight stop ends as `maneuvers::braking` ends it; the other candidates when the
+    // robot is at rest.
+    let forward_stop = matches!(cand, Candidate::Brake).then(|| ForwardStop::at(&sim));
     let mut taken = 0u64;
     let mut next = 0usize;
     for k in 0..=steps {
@@ -387,9 +393,11 @@ fn run_one(
             break;
         }
         if !out.stopped {
-            let v = sim.state().velocity_body();
-            let vw = sim.orientation() * Vector3::new(v[0], v[1], v[2]);
-            if vw.x.hypot(vw.y) < req.stop_speed {
+            let stopped = match forward_stop {
+                Some(f) => f.reached(&sim, req.stop_speed),
+                None => horizontal_velocity(&sim).norm() < req.stop_speed,
+            };
+            if stopped {
                 out.stopped = true;
                 out.stop_time = (k + 1) as f64 * req.dt;
                 // A braked robot at rest stays there: nothing more to simulate.

@@ -21,7 +21,8 @@ use crate::vehicle::Effects;
 pub const STIFF: f64 = 3.0e5;
 
 /// Integrator step for the stiff configuration, s: the wheel-hop mode is then
-/// √(2 STIFF / m_t) ≈ 1750 rad/s, and RK4 at 0.25 ms resolves it (ω dt = 0.44).
+/// √(2 STIFF / m_t) ≈ 1750 rad/s, and the midpoint rule at 0.25 ms resolves it (ω dt = 0.44;
+/// the mode is critically damped).
 pub const STIFF_DT: f64 = 2.5e-4;
 
 /// The robot with near-rigid suspension and tires, each critically damped on the wheel mass,

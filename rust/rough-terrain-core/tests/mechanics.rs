@@ -13,7 +13,7 @@ use rough_terrain_core::vehicle::state::{
     OMEGA, POS, QUAT, SPIN_RATE, SUSP, SUSP_RATE, VEL, WHEELS,
 };
 use rough_terrain_core::vehicle::wheel::ContactScratch;
-use rough_terrain_core::vehicle::{Effects, Simulator, State};
+use rough_terrain_core::vehicle::{Effects, Integrator, Simulator, State};
 
 fn flat_sim(effects: Effects) -> Simulator<Terrain> {
     Simulator::new(
@@ -120,6 +120,9 @@ fn free_fall_of_the_system_cg_is_a_parabola() {
     }
     sim.set_state(st).unwrap();
     sim.set_drive(DriveCommand::Coast).unwrap();
+    // A property of the equations of motion, so checked with the fourth-order scheme, whose
+    // error is far below the bound (the default midpoint scheme is off by 1.2e-6 m at 1 s).
+    sim.set_integrator(Integrator::RungeKutta4);
     let c0 = system_cg(&sim);
     let mut samples = Vec::new();
     for k in 0..=1000 {
@@ -152,7 +155,10 @@ fn energy_is_conserved_without_damping_and_friction() {
     };
     // The tire contact switches on and off at every wheel hop (undamped, the wheels bounce
     // for the whole run), and each switch is a kink in the force where RK4 loses order; at the
-    // obstacle runs' 0.25 ms step the drift over 10 s is well inside the bound.
+    // obstacle runs' 0.25 ms step the drift over 10 s is well inside the bound. A property of
+    // the equations of motion, so checked with the fourth-order scheme: the default midpoint
+    // scheme, whose stability region leaves out the imaginary axis, pumps 1.8e-3 of energy
+    // into these undamped oscillations over the 10 s (any damping of the model absorbs it).
     let mut sim = Simulator::new(
         &RobotParams::default(),
         effects,
@@ -172,6 +178,7 @@ fn energy_is_conserved_without_damping_and_friction() {
     }
     sim.set_state(st).unwrap();
     sim.set_drive(DriveCommand::Coast).unwrap();
+    sim.set_integrator(Integrator::RungeKutta4);
     let mut scratch = ContactScratch::default();
     let e0 = mechanical_energy(sim.model(), &**sim.terrain(), sim.state(), &mut scratch);
     let mut worst: f64 = 0.0;

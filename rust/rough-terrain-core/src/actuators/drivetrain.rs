@@ -114,8 +114,9 @@ pub fn speed_control_torque(v_des: f64, v_act: f64, omega_diff: f64, params: &Dr
 /// The thesis implements the locked wheel "by using a proportional controller to set the
 /// angular velocity of the rear wheels to zero throughout the maneuver". With the default gain
 /// the unloaded wheel's time constant is I_w / K_b = 0.8 ms: a stiff term, within the explicit
-/// stability limit at a 1 ms step but not far from it (forward Euler needs dt < 2 I_w / K_b,
-/// RK4 dt < 2.78 I_w / K_b, and the tire's slip stiffness adds to K_b at low speed).
+/// stability limit at a 1 ms step but not far from it (forward Euler and the midpoint rule
+/// need dt < 2 I_w / K_b, RK4 dt < 2.78 I_w / K_b, and the tire's slip stiffness adds to K_b at
+/// low speed).
 #[inline]
 pub fn lock_brake_torque(omega: f64, params: &DriveParams) -> f64 {
     (-params.brake_gain * omega).clamp(-params.max_brake_torque, params.max_brake_torque)

@@ -11,7 +11,7 @@ use crate::error::{check_finite, check_positive, Result};
 use crate::maneuvers::history::History;
 use crate::params::RobotParams;
 use crate::terrain::Surface;
-use crate::vehicle::{ContactUpdate, Effects, Simulator};
+use crate::vehicle::{ContactUpdate, Effects, Integrator, Simulator};
 
 /// Settings of one braking run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -26,12 +26,18 @@ pub struct BrakingConfig {
     /// Time spent under the eq. 3.2 speed controller at V_i before the brakes lock, so that the
     /// suspension and tires reach their rolling equilibrium, s.
     pub settle_time: f64,
-    /// The run ends when the CG's horizontal speed falls below this, m/s.
+    /// The run ends when the CG's horizontal velocity along its direction at brake application
+    /// falls below this, m/s: the forward motion has ended. (Not the speed itself: on a slope
+    /// the robot, braked on its rear wheels only, can roll back after stopping, and whether its
+    /// speed dips below a threshold at the turnaround is then a matter of a few mm/s of
+    /// sideways drift, which made the stopping distance jump by the roll-back.)
     pub stop_speed: f64,
     /// Longest braking time before the run is declared unfinished, s.
     pub max_time: f64,
     /// Integrator step, s.
     pub dt: f64,
+    /// Integration scheme (`tests/convergence.rs` justifies the default at `dt`).
+    pub integrator: Integrator,
     /// How often the wheel contacts are searched within a step.
     pub contact_update: ContactUpdate,
     /// Record a history row every this many steps (0: no history).
@@ -48,6 +54,7 @@ impl Default for BrakingConfig {
             stop_speed: 0.01,
             max_time: 10.0,
             dt: crate::vehicle::sim::DEFAULT_DT,
+            integrator: Integrator::default(),
             contact_update: ContactUpdate::default(),
             record_every: 0,
         }
@@ -83,6 +90,7 @@ pub fn braking<S: Surface + ?Sized>(
     check_positive("max_time", cfg.max_time)?;
     crate::error::check_non_negative("settle_time", cfg.settle_time)?;
     let mut sim = Simulator::new(params, effects, terrain, cfg.dt)?;
+    sim.set_integrator(cfg.integrator);
     sim.set_contact_update(cfg.contact_update);
     sim.place(cfg.start[0], cfg.start[1], cfg.heading, cfg.speed)?;
     sim.set_drive(DriveCommand::SpeedControl { v_des: cfg.speed })?;
@@ -92,6 +100,7 @@ pub fn braking<S: Surface + ?Sized>(
     }
     let t0 = sim.time();
     let p0 = sim.state().position();
+    let stop = ForwardStop::at(&sim);
     sim.set_drive(DriveCommand::LockRear)?;
     let mut history = History::default();
     let max_steps = (cfg.max_time / cfg.dt).ceil() as u64;
@@ -103,10 +112,7 @@ pub fn braking<S: Surface + ?Sized>(
         }
         sim.step()?;
         strike |= sim.outputs().chassis_force > 0.0;
-        let v = sim.state().velocity_body();
-        let q = sim.orientation();
-        let vw = q * nalgebra::Vector3::new(v[0], v[1], v[2]);
-        if vw.x.hypot(vw.y) < cfg.stop_speed {
+        if stop.reached(&sim, cfg.stop_speed) {
             stopped = true;
             break;
         }
@@ -122,4 +128,33 @@ pub fn braking<S: Surface + ?Sized>(
         chassis_strike: strike,
         history,
     })
+}
+
+/// The CG's horizontal velocity in world axes, m/s.
+pub fn horizontal_velocity<S: Surface + ?Sized>(sim: &Simulator<S>) -> nalgebra::Vector2<f64> {
+    let v = sim.state().velocity_body();
+    let vw = sim.orientation() * nalgebra::Vector3::new(v[0], v[1], v[2]);
+    nalgebra::Vector2::new(vw.x, vw.y)
+}
+
+/// The end of a stop: the CG's horizontal velocity along its direction of travel when the
+/// brakes were applied falls below a threshold (see [`BrakingConfig::stop_speed`]).
+#[derive(Debug, Clone, Copy)]
+pub struct ForwardStop {
+    ahead: nalgebra::Vector2<f64>,
+}
+
+impl ForwardStop {
+    /// Takes the direction of travel of `sim` now.
+    pub fn at<S: Surface + ?Sized>(sim: &Simulator<S>) -> Self {
+        let travel = horizontal_velocity(sim);
+        Self {
+            ahead: travel / travel.norm().max(f64::MIN_POSITIVE),
+        }
+    }
+
+    /// Whether the forward motion of `sim` has fallen below `stop_speed`, m/s.
+    pub fn reached<S: Surface + ?Sized>(&self, sim: &Simulator<S>, stop_speed: f64) -> bool {
+        horizontal_velocity(sim).dot(&self.ahead) < stop_speed
+    }
 }

@@ -16,7 +16,7 @@ use crate::params::{ObstacleParams, RobotParams};
 use crate::sensors::accelerometer::{Accelerometer, AccelerometerConfig};
 use crate::terrain::obstacles::{Obstacle, Terrain};
 use crate::vehicle::state::{FL, FR, RL};
-use crate::vehicle::{ContactUpdate, Effects, Simulator};
+use crate::vehicle::{ContactUpdate, Effects, Integrator, Simulator};
 
 /// Which validation obstacle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -82,6 +82,8 @@ pub struct TraverseConfig {
     pub seed: u64,
     /// Integrator step, s. Default [`TRAVERSE_DT`].
     pub dt: f64,
+    /// Integration scheme (`tests/convergence.rs` justifies the default at `dt`).
+    pub integrator: Integrator,
     /// How often the wheel contacts are searched within a step.
     pub contact_update: ContactUpdate,
     /// Record ideal channels every this many steps (0: none).
@@ -110,6 +112,7 @@ impl Default for TraverseConfig {
             sensor_quantisation: true,
             seed: 0,
             dt: TRAVERSE_DT,
+            integrator: Integrator::default(),
             contact_update: ContactUpdate::default(),
             record_every: 0,
         }
@@ -173,6 +176,7 @@ pub fn traverse(
         .map(Obstacle::x_end)
         .fold(cfg.obstacle_x, f64::max);
     let mut sim = Simulator::new(params, effects, terrain, cfg.dt)?;
+    sim.set_integrator(cfg.integrator);
     sim.set_contact_update(cfg.contact_update);
     let start = cfg.obstacle_x - cfg.run_up() - sim.model().attach[FL].x;
     sim.place(start, 0.0, 0.0, 0.0)?;

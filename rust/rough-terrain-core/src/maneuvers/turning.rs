@@ -13,7 +13,7 @@ use crate::error::{check_finite, check_positive, Result, SimError};
 use crate::maneuvers::history::History;
 use crate::params::RobotParams;
 use crate::terrain::Surface;
-use crate::vehicle::{ContactUpdate, Effects, Simulator};
+use crate::vehicle::{ContactUpdate, Effects, Integrator, Simulator};
 
 /// Settings of one turn.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -43,6 +43,8 @@ pub struct TurningConfig {
     pub samples: usize,
     /// Integrator step, s.
     pub dt: f64,
+    /// Integration scheme (`tests/convergence.rs` justifies the default at `dt`).
+    pub integrator: Integrator,
     /// How often the wheel contacts are searched within a step.
     pub contact_update: ContactUpdate,
     /// Record a history row every this many steps (0: none).
@@ -61,6 +63,7 @@ impl Default for TurningConfig {
             hold_time: 1.2,
             samples: 200,
             dt: crate::vehicle::sim::DEFAULT_DT,
+            integrator: Integrator::default(),
             contact_update: ContactUpdate::default(),
             record_every: 0,
         }
@@ -106,6 +109,7 @@ pub fn turning<S: Surface + ?Sized>(
         return Err(SimError::invalid("samples", cfg.samples, "must be >= 2"));
     }
     let mut sim = Simulator::new(params, effects, terrain, cfg.dt)?;
+    sim.set_integrator(cfg.integrator);
     sim.set_contact_update(cfg.contact_update);
     sim.place(cfg.start[0], cfg.start[1], cfg.heading, cfg.speed)?;
     sim.set_drive(DriveCommand::SpeedControl { v_des: cfg.speed })?;

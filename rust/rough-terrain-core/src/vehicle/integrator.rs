@@ -1,19 +1,36 @@
 //! Fixed-step integration of the 15-DOF model and divergence detection.
 //!
-//! The default is the classical fourth-order Runge-Kutta scheme at 1 ms. The model is mildly
-//! stiff: its fastest modes are the wheel hop on the tire (√(k_t / m_t) ≈ 175 rad/s), the bump
-//! stops (≈ 320 rad/s) and the wheel-lock brake (K / I_s = 1250 1/s); RK4's stability bound
-//! (|λ| dt < 2.78) holds for all of them at 1 ms with margin, and the convergence study
-//! (`tests/convergence.rs`) shows halving it changes the stopping distance on flat and fractal
-//! ground by less than the required 0.5 %. Impacts on the sharp-edged validation obstacles
-//! need 0.25 ms for the same criterion (`maneuvers::traverse::TRAVERSE_DT`).
+//! The default is the explicit midpoint rule (second order, two derivative evaluations) at
+//! 1 ms; the classical fourth-order Runge-Kutta scheme is the alternative ([`Integrator`]).
+//! The model is mildly stiff: its fastest modes are the wheel hop on the tire (√(k_t / m_t) ≈
+//! 175 rad/s, damped by the tire), the bump stops (≈ 320 rad/s) and the wheel-lock brake
+//! (K / I_s = 1250 1/s). At 1 ms they sit inside both schemes' stability regions (on the real
+//! axis the midpoint rule needs |λ| dt < 2, RK4 2.78; the midpoint rule's region misses the
+//! imaginary axis, so an undamped oscillation grows by (ω dt)⁴/8 per step: the model's tire
+//! and suspension damping absorb it, and the energy-conservation test, with damping off, uses
+//! RK4).
+//!
+//! Why second order: the terrain is a bilinear heightfield and the contact forces have kinks
+//! wherever a slice crosses a cell or a wheel touches down, and past a kink any Runge-Kutta
+//! scheme is low order. The convergence study (`tests/convergence.rs`) shows that halving the
+//! midpoint step from 1 ms changes the stopping distance on fractal ground (D = 2.3, 20
+//! terrains) by at most 0.09 % at 2 m/s and, without the combined-slip weights, 0.10 % at 4 m/s,
+//! as RK4 does (0.07 %, 0.08 %), and
+//! the midpoint rule at 1 ms agrees with RK4 at 0.5 ms within 0.11 % (turn: path error 3e-5 of
+//! eq. 4.1 against RK4 at 1 ms), at half the evaluations.
+//! The exception is a spinning stop (4 m/s with the combined-slip weights: the locked rear
+//! axle loses its side grip): its outcome is sensitive to every perturbation and run by run
+//! neither scheme is converged at 1 ms (6 and 5 of 20 terrains move by more than 0.5 %), while
+//! the mean over terrains moves by 0.25 %. Impacts on the sharp-edged validation obstacles
+//! need 0.25 ms (`maneuvers::traverse::TRAVERSE_DT`).
 //!
 //! By default ([`ContactUpdate::PerStep`]) the wheel contacts are searched at the first stage
-//! and replayed at the other three (`terrain::contact`, "record and replay"), except near an
+//! and replayed at the later ones (`terrain::contact`, "record and replay"), except near an
 //! obstacle's edges; `tests/convergence.rs` shows this moves the stopping distance on flat and
-//! fractal ground by under 0.5 % (flat: 1e-14 relative; fractal D = 2.3 at 2 and 4 m/s: 0.10 %
-//! and 0.06 %) and the turn's path by 1e-4 of eq. 4.1's error. It cuts the step's cost by about
-//! a third.
+//! fractal ground by under 0.5 % (flat: 1e-14 relative; fractal D = 2.3 at 2 and 4 m/s: 0.11 %
+//! and 0.11 %) and the turn's path by 1e-4 of eq. 4.1's error.
+
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SimError};
 use crate::terrain::Surface;
@@ -22,9 +39,21 @@ use crate::vehicle::model::VehicleModel;
 use crate::vehicle::state::{State, OMEGA, POS, QUAT, SPIN_RATE, SUSP, TIRE, VEL};
 use crate::vehicle::wheel::{chassis_may_touch, ContactPass, ContactScratch, ContactUpdate};
 
-/// Advances `x` by one classical fourth-order Runge-Kutta step of `dt` in place; returns the
-/// outputs at the step's start. Commands are held over the step.
+/// Explicit fixed-step scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Explicit midpoint rule: second order, two derivative evaluations per step.
+    #[default]
+    Midpoint,
+    /// Classical Runge-Kutta: fourth order, four derivative evaluations per step.
+    RungeKutta4,
+}
+
+/// Advances `x` by one step of `dt` of `scheme` in place; returns the outputs at the step's
+/// start. Commands are held over the step.
 pub fn step<S: Surface + ?Sized>(
+    scheme: Integrator,
     model: &VehicleModel,
     terrain: &S,
     x: &mut State,
@@ -34,8 +63,6 @@ pub fn step<S: Surface + ?Sized>(
 ) -> Outputs {
     let mut k1 = State::default();
     let mut k2 = State::default();
-    let mut k3 = State::default();
-    let mut k4 = State::default();
     let q = nalgebra::UnitQuaternion::new_normalize(nalgebra::Quaternion::new(
         x.0[QUAT],
         x.0[QUAT + 1],
@@ -77,27 +104,38 @@ pub fn step<S: Surface + ?Sized>(
         scratch,
         &mut k2,
     );
-    derivatives(
-        model,
-        terrain,
-        &x.add_scaled(&k2, 0.5 * dt),
-        inputs,
-        scratch,
-        &mut k3,
-    );
-    derivatives(
-        model,
-        terrain,
-        &x.add_scaled(&k3, dt),
-        inputs,
-        scratch,
-        &mut k4,
-    );
-    scratch.pass = ContactPass::Search;
-    let h6 = dt / 6.0;
-    for k in 0..x.0.len() {
-        x.0[k] += h6 * (k1.0[k] + 2.0 * k2.0[k] + 2.0 * k3.0[k] + k4.0[k]);
+    match scheme {
+        Integrator::Midpoint => {
+            for k in 0..x.0.len() {
+                x.0[k] += dt * k2.0[k];
+            }
+        }
+        Integrator::RungeKutta4 => {
+            let mut k3 = State::default();
+            let mut k4 = State::default();
+            derivatives(
+                model,
+                terrain,
+                &x.add_scaled(&k2, 0.5 * dt),
+                inputs,
+                scratch,
+                &mut k3,
+            );
+            derivatives(
+                model,
+                terrain,
+                &x.add_scaled(&k3, dt),
+                inputs,
+                scratch,
+                &mut k4,
+            );
+            let h6 = dt / 6.0;
+            for k in 0..x.0.len() {
+                x.0[k] += h6 * (k1.0[k] + 2.0 * k2.0[k] + 2.0 * k3.0[k] + k4.0[k]);
+            }
+        }
     }
+    scratch.pass = ContactPass::Search;
     x.normalise_quaternion();
     out
 }

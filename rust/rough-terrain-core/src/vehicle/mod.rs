@@ -4,7 +4,7 @@
 //! - [`model`]: constants derived from the parameter set, switchable effects;
 //! - [`dynamics`]: the equations of motion (Kane's method) and their structured solution;
 //! - [`wheel`]: tire and chassis forces, steering geometry;
-//! - [`integrator`]: the fixed-step RK4 integrator and divergence detection;
+//! - [`integrator`]: the fixed-step integrators (midpoint, RK4) and divergence detection;
 //! - [`sim`]: the [`Simulator`] that owns a robot on a terrain and steps it.
 
 pub mod dynamics;
@@ -15,6 +15,7 @@ pub mod state;
 pub mod wheel;
 
 pub use dynamics::{Inputs, Outputs};
+pub use integrator::Integrator;
 pub use model::{Effects, VehicleModel};
 pub use sim::{Simulator, Snapshot};
 pub use state::State;

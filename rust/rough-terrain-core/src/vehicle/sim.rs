@@ -15,7 +15,7 @@ use crate::error::{check_positive, Result, SimError};
 use crate::params::RobotParams;
 use crate::terrain::Surface;
 use crate::vehicle::dynamics::{Inputs, Outputs};
-use crate::vehicle::integrator::{check_state, step};
+use crate::vehicle::integrator::{check_state, step, Integrator};
 use crate::vehicle::model::{Effects, VehicleModel};
 use crate::vehicle::state::{State, POS, QUAT, SPIN_RATE, VEL, WHEELS};
 use crate::vehicle::wheel::{ContactScratch, ContactUpdate};
@@ -46,6 +46,7 @@ pub struct Simulator<S: Surface + ?Sized> {
     model: VehicleModel,
     terrain: Arc<S>,
     dt: f64,
+    integrator: Integrator,
     state: State,
     time: f64,
     step: u64,
@@ -72,6 +73,7 @@ impl<S: Surface + ?Sized> Simulator<S> {
             model,
             terrain,
             dt,
+            integrator: Integrator::default(),
             state: State::default(),
             time: 0.0,
             step: 0,
@@ -136,6 +138,16 @@ impl<S: Surface + ?Sized> Simulator<S> {
         Ok(())
     }
 
+    /// Sets the integration scheme (default [`Integrator::Midpoint`]).
+    pub fn set_integrator(&mut self, integrator: Integrator) {
+        self.integrator = integrator;
+    }
+
+    /// The integration scheme.
+    pub fn integrator(&self) -> Integrator {
+        self.integrator
+    }
+
     /// Sets how often the wheel contacts are searched within a step (default
     /// [`ContactUpdate::PerStep`]).
     pub fn set_contact_update(&mut self, update: ContactUpdate) {
@@ -159,6 +171,7 @@ impl<S: Surface + ?Sized> Simulator<S> {
     pub fn step(&mut self) -> Result<&Outputs> {
         let mut next = self.state;
         let out = step(
+            self.integrator,
             &self.model,
             &*self.terrain,
             &mut next,

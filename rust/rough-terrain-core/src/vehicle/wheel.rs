@@ -16,7 +16,8 @@ use crate::vehicle::state::{FL, FR, RR, WHEELS};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ContactUpdate {
-    /// A fresh exact search at every derivative evaluation (four per RK4 step).
+    /// A fresh exact search at every derivative evaluation (two per midpoint step, four per
+    /// RK4 step).
     EveryEvaluation,
     /// An exact search at the step's first evaluation, which records each slice's surface
     /// element; the later evaluations replay those elements at the stage's pose
@@ -43,7 +44,7 @@ pub struct ContactScratch {
     /// Probe for the wheels and the chassis points (owns its section buffer).
     pub probe: WheelProbe,
     /// The chassis points that may touch the terrain during the current step (a bit mask);
-    /// set once per step by [`chassis_may_touch`], so the four RK stages skip the points well
+    /// set once per step by [`chassis_may_touch`], so the step's stages skip the points well
     /// clear of the ground.
     pub chassis_near: u32,
     /// How often the integrator searches the wheel contacts.
