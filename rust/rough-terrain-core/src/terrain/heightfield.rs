@@ -84,30 +84,36 @@ const SLOPE_BLOCK: usize = 8;
 fn block_slopes(nx: usize, ny: usize, z: &[f64], inv_spacing: f64) -> (Vec<f64>, usize) {
     let bx = (nx - 1).div_ceil(SLOPE_BLOCK);
     let by = (ny - 1).div_ceil(SLOPE_BLOCK);
+    // The largest squared difference per block first: √ and the scaling are monotone, so the
+    // root of the maximum is the maximum of the roots, bit for bit.
     let mut out = vec![0.0f64; bx * by];
     for j in 0..ny - 1 {
-        for i in 0..nx - 1 {
-            let k = j * nx + i;
-            let (z00, z10, z01, z11) = (z[k], z[k + 1], z[k + nx], z[k + nx + 1]);
-            // ∂z/∂x = ((z10 - z00)(1 - b) + (z11 - z01) b) / h and likewise ∂z/∂y: each lies
-            // between its values on the cell's two edges.
-            let gx = (z10 - z00).abs().max((z11 - z01).abs());
-            let gy = (z01 - z00).abs().max((z11 - z10).abs());
-            let g = (gx * gx + gy * gy).sqrt() * inv_spacing;
-            let b = &mut out[(j / SLOPE_BLOCK) * bx + i / SLOPE_BLOCK];
-            *b = b.max(g);
+        let (lo, hi) = (&z[j * nx..(j + 1) * nx], &z[(j + 1) * nx..(j + 2) * nx]);
+        let row = &mut out[(j / SLOPE_BLOCK) * bx..(j / SLOPE_BLOCK + 1) * bx];
+        for (b, i0) in row.iter_mut().zip((0..nx - 1).step_by(SLOPE_BLOCK)) {
+            for i in i0..(i0 + SLOPE_BLOCK).min(nx - 1) {
+                let (z00, z10, z01, z11) = (lo[i], lo[i + 1], hi[i], hi[i + 1]);
+                // ∂z/∂x = ((z10 - z00)(1 - b) + (z11 - z01) b) / h and likewise ∂z/∂y: each
+                // lies between its values on the cell's two edges.
+                let gx = (z10 - z00).abs().max((z11 - z01).abs());
+                let gy = (z01 - z00).abs().max((z11 - z10).abs());
+                *b = b.max(gx * gx + gy * gy);
+            }
         }
+    }
+    for b in &mut out {
+        *b = b.sqrt() * inv_spacing;
     }
     (out, bx)
 }
 
 /// The highest corner of every cell of an nx x ny grid.
 fn cell_maxima(nx: usize, ny: usize, z: &[f64]) -> Vec<f64> {
-    let mut out = Vec::with_capacity((nx - 1) * (ny - 1));
-    for j in 0..ny - 1 {
+    let mut out = vec![0.0; (nx - 1) * (ny - 1)];
+    for (j, row) in out.chunks_exact_mut(nx - 1).enumerate() {
         let (lo, hi) = (&z[j * nx..(j + 1) * nx], &z[(j + 1) * nx..(j + 2) * nx]);
-        for i in 0..nx - 1 {
-            out.push(lo[i].max(lo[i + 1]).max(hi[i]).max(hi[i + 1]));
+        for (i, m) in row.iter_mut().enumerate() {
+            *m = lo[i].max(lo[i + 1]).max(hi[i]).max(hi[i + 1]);
         }
     }
     out

@@ -254,16 +254,18 @@ pub fn derivatives<S: Surface + ?Sized>(
     a_block.fixed_view_mut::<3, 3>(3, 3).copy_from(&m_ww);
     let mut rhs = Vector6::new(f_v.x, f_v.y, f_v.z, f_w.x, f_w.y, f_w.z);
 
-    // Schur complement of the eight scalar DOFs.
+    // Schur complement of the eight scalar DOFs: with B_j = d_j u_j (u_s = (ẑ, c_i × ẑ) for a
+    // suspension, d = m_w; u_Ω = (0, â_i) for a spin, d = I_s), B_j B_jᵀ / d_j = d_j u_j u_jᵀ
+    // and B_j f_j / d_j = u_j f_j: no divisions.
     for i in 0..WHEELS {
         let cz = centres[i].cross(&ez);
-        let b_s = Vector6::new(0.0, 0.0, mw, cz.x * mw, cz.y * mw, cz.z * mw);
-        a_block -= b_s * b_s.transpose() / mw;
-        rhs -= b_s * (f_s[i] / mw);
+        let u_s = Vector6::new(0.0, 0.0, 1.0, cz.x, cz.y, cz.z);
+        a_block -= u_s * (u_s.transpose() * mw);
+        rhs -= u_s * f_s[i];
         let a = axles[i];
-        let b_o = Vector6::new(0.0, 0.0, 0.0, a.x * is, a.y * is, a.z * is);
-        a_block -= b_o * b_o.transpose() / is;
-        rhs -= b_o * (f_spin[i] / is);
+        let u_o = Vector6::new(0.0, 0.0, 0.0, a.x, a.y, a.z);
+        a_block -= u_o * (u_o.transpose() * is);
+        rhs -= u_o * f_spin[i];
     }
     let body_acc = Cholesky::new_unchecked(a_block).solve(&rhs);
     let vdot = Vector3::new(body_acc[0], body_acc[1], body_acc[2]);
