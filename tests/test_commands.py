@@ -13,9 +13,10 @@ def test_validate_closed_form_json(tmp_path, capsys):
     assert len(rows) == 2
     for r in rows:
         for key in ("m_v", "m_t", "I_t", "r", "h", "L", "b", "mu", "v0", "simulated",
-                    "closed_form"):
+                    "closed_form", "simulated_deceleration", "closed_form_deceleration"):
             assert key in r
         assert abs(r["simulated"] / r["closed_form"] - 1) < 0.02
+        assert abs(r["simulated_deceleration"] / r["closed_form_deceleration"] - 1) < 0.01
     assert code == 0
 
 

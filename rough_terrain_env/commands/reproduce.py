@@ -125,13 +125,19 @@ def _closed_form_rows(rep: _Report) -> None:
     write_json(str(rep.out / "closed_form.json"), rows)
     rep.add("## Emergency braking against the closed form", "",
             "Stiff springs, flat ground, rear wheels locked (section 4.3.2). `mu` is the locked "
-            "tire's sliding friction ratio as the Magic Formula realises it at the rear load.", "",
-            "| peak friction | mu | V0 (m/s) | simulated (m) | closed form (m) | error |",
-            "|---|---|---|---|---|---|")
+            "tire's sliding friction ratio as the Magic Formula realises it at the rear load. "
+            "The closed form locks the wheels at once; the simulated stop is longer by the "
+            "brake's application transient (the wheels take milliseconds to stop, the robot "
+            "pitches up off its rear tires), which the sliding deceleration (from 0.8 V0 to "
+            "0.2 V0) leaves out.", "",
+            "| peak friction | mu | V0 (m/s) | simulated (m) | closed form (m) | error "
+            "| sliding decel. (m/s²) | closed form (m/s²) | error |",
+            "|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         rep.add(f"| {r['peak_friction']:.2f} | {r['mu']:.4f} | {r['v0']:.1f} | "
                 f"{r['simulated']:.4f} | {r['closed_form']:.4f} | "
-                f"{100 * r['relative_error']:+.2f} % |")
+                f"{100 * r['relative_error']:+.2f} % | {r['simulated_deceleration']:.4f} | "
+                f"{r['closed_form_deceleration']:.4f} | {100 * r['deceleration_error']:+.2f} % |")
     rep.add("")
     rep.time("closed-form braking comparison", start)
 

@@ -5,7 +5,9 @@ speeds at several friction levels and compares the stopping distance with the ri
 closed form (``rust/rough-terrain-core/src/closed_form.rs`` derives it and explains the
 thesis's slips). Each row has ``m_v``, ``m_t``, ``I_t``, ``r``, ``h``, ``L``, ``b``, ``mu``
 (the locked tire's sliding friction ratio as the simulation realises it), ``v0``,
-``simulated`` and ``closed_form`` in SI units.
+``simulated`` and ``closed_form`` in SI units, and the deceleration while sliding
+(``simulated_deceleration``, ``closed_form_deceleration``, ``deceleration_error``), which
+leaves out the brake's application transient (``validation::braking_closed_form``).
 
 ``validate traverse --obstacle bump|ramp`` runs the bump or ramp traversals of chapter 3 at the
 mean approach speeds of Tables 3.3 and 3.4 and at each trial speed (the simulation band), and
@@ -56,11 +58,14 @@ def _closed_form(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, rows)
     else:
-        header = ("peak mu", "mu", "v0", "simulated", "closed form", "error")
-        print("{:>8} {:>7} {:>5} {:>10} {:>12} {:>8}".format(*header))
+        header = ("peak mu", "mu", "v0", "simulated", "closed form", "error", "sliding decel",
+                  "closed form", "error")
+        print("{:>8} {:>7} {:>5} {:>10} {:>12} {:>8} {:>14} {:>12} {:>8}".format(*header))
         for r in rows:
             print(f"{r['peak_friction']:8.2f} {r['mu']:7.4f} {r['v0']:5.1f} {r['simulated']:10.4f}"
-                  f" {r['closed_form']:12.4f} {100 * r['relative_error']:7.2f}%")
+                  f" {r['closed_form']:12.4f} {100 * r['relative_error']:7.2f}%"
+                  f" {r['simulated_deceleration']:14.4f} {r['closed_form_deceleration']:12.4f}"
+                  f" {100 * r['deceleration_error']:7.2f}%")
     worst = max(abs(r["relative_error"]) for r in rows)
     return 0 if worst < 0.02 else 1
 

@@ -99,10 +99,38 @@ pub struct ClosedFormRow {
     pub closed_form: f64,
     /// simulated / closed_form - 1.
     pub relative_error: f64,
+    /// Simulated deceleration while sliding, m/s²: 0.6 V_0 over the time the forward speed
+    /// takes from 0.8 V_0 to 0.2 V_0 (past the brake's application transient).
+    pub simulated_deceleration: f64,
+    /// Closed-form deceleration d, m/s².
+    pub closed_form_deceleration: f64,
+    /// simulated_deceleration / closed_form_deceleration - 1.
+    pub deceleration_error: f64,
+}
+
+/// When the forward speed `vx` (column of a history with times `t`) first falls to `v`, by
+/// linear interpolation between samples; `None` if it never does.
+fn crossing(t: &[f64], vx: &[f64], v: f64) -> Option<f64> {
+    let k = vx.iter().position(|&u| u <= v)?;
+    if k == 0 {
+        return Some(t[0]);
+    }
+    let f = (vx[k - 1] - v) / (vx[k - 1] - vx[k]);
+    Some(t[k - 1] + f * (t[k] - t[k - 1]))
 }
 
 /// Stops the stiff robot from each speed at each peak friction on flat ground and compares
-/// with the closed form (in parallel; rows in input order).
+/// with the closed form (in parallel; rows in input order): the stopping distance, and the
+/// deceleration while sliding.
+///
+/// The stopping distance comes out 1-2 % longer than the closed form's, growing with μ, because
+/// the closed form locks the wheels at once. In the simulation (4 m/s, peak μ 1.2) the 2 N·m
+/// brake takes 13 ms to stop a rear wheel, the reaction pitches the near-rigid robot up until
+/// its rear tires barely touch (the specific force at the accelerometer falls to 0.12 g at
+/// 19 ms), and after it lands the front wheels' spin rings against their tires' longitudinal
+/// relaxation: from 50 to 100 ms the deceleration is 10 % short of the sliding value, from
+/// 0.2 s on within 1 %. The deceleration from 0.8 V_0 to 0.2 V_0 is past that transient and
+/// checks the closed form's load transfer and inertia terms on their own.
 pub fn braking_closed_form(
     base: &RobotParams,
     peak_frictions: &[f64],
@@ -118,12 +146,22 @@ pub fn braking_closed_form(
             let cfg = BrakingConfig {
                 speed: v0,
                 dt: STIFF_DT,
+                record_every: 1,
                 ..BrakingConfig::default()
             };
             let sim = braking(&p, Effects::default(), Arc::new(Terrain::flat()), &cfg)?;
             let mu = realised_sliding_friction(&p, v0)?;
             let case = BrakingCase::from_params(&p, mu, v0);
             let closed = case.stopping_distance()?;
+            let d_closed = case.deceleration()?;
+            let (t, vx) = (
+                sim.history.channel("t").unwrap_or_default(),
+                sim.history.channel("vx").unwrap_or_default(),
+            );
+            let d_sim = match (crossing(t, vx, 0.8 * v0), crossing(t, vx, 0.2 * v0)) {
+                (Some(t1), Some(t2)) if t2 > t1 => 0.6 * v0 / (t2 - t1),
+                _ => f64::NAN,
+            };
             Ok(ClosedFormRow {
                 m_v: case.m_v,
                 m_t: case.m_t,
@@ -138,6 +176,9 @@ pub fn braking_closed_form(
                 simulated: sim.stopping_distance,
                 closed_form: closed,
                 relative_error: sim.stopping_distance / closed - 1.0,
+                simulated_deceleration: d_sim,
+                closed_form_deceleration: d_closed,
+                deceleration_error: d_sim / d_closed - 1.0,
             })
         })
         .collect()

@@ -27,6 +27,15 @@ fn stiff_braking_matches_the_closed_form_over_friction_and_speed() {
             r.mu,
             r.relative_error
         );
+        // Past the brake's application transient (`validation::braking_closed_form`).
+        assert!(
+            r.deceleration_error.abs() < 0.01,
+            "peak μ {}, V {}: sliding deceleration {} vs closed form {}",
+            r.peak_friction,
+            r.v0,
+            r.simulated_deceleration,
+            r.closed_form_deceleration
+        );
     }
 }
 
