@@ -347,7 +347,7 @@ def test_validation_obstacle_on_fractal_ground() -> None:
 
 
 def test_divergence_truncates_with_the_reason_in_info() -> None:
-    # A tire 1000x too stiff for a 4 ms step: RK4 blows up within the first control step.
+    # A tire 1000x too stiff for a 4 ms step: the integrator blows up within the first control step.
     env = gym.make(
         "RoughTerrain/Bump-v0",
         physics_dt=0.004,

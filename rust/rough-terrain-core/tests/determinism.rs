@@ -128,7 +128,7 @@ fn batch_equals_one_by_one_for_any_thread_count() {
 
 #[test]
 fn divergence_is_reported_with_step_and_cause_and_leaves_a_valid_state() {
-    // A tire 1000x stiffer than measured at the largest allowed step: RK4 is unstable.
+    // A tire 1000x stiffer than measured at the largest allowed step: the integrator is unstable.
     let p = RobotParams::default()
         .with_overrides([("tire.stiffness", json!(6.0e6))])
         .unwrap();

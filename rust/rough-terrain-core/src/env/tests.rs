@@ -563,7 +563,7 @@ fn time_limit_truncates_and_divergence_truncates_with_a_reason() {
     assert!(r.truncated && !r.terminated && r.end == EndReason::TimeLimit);
     assert_eq!(n, 25);
 
-    // A tire 1000x too stiff for a 4 ms step: RK4 blows up within a control step.
+    // A tire 1000x too stiff for a 4 ms step: the integrator blows up within a control step.
     let mut c = flat_far(TaskKind::Bump);
     c.physics_dt = 0.004;
     c.settle_time = 0.0;

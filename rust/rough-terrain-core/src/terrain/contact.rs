@@ -57,10 +57,10 @@
 //! # Within one integrator step: record and replay
 //!
 //! The exact search is most of the cost of a derivative evaluation, and a step makes two (the
-//! midpoint rule) or four (RK4) of them while a wheel moves a few millimetres. [`WheelProbe::contact_recorded`] searches and
-//! keeps, per slice, the element it found within r + margin: a face (the foot of a
-//! perpendicular on a piece) or an edge (a kink of the section: an obstacle's corner, a convex
-//! crease between heightfield cells). [`WheelProbe::contact_replayed`] re-evaluates the slices
+//! midpoint rule) or four (RK4) of them while a wheel moves a few millimetres.
+//! [`WheelProbe::contact_recorded`] searches and keeps, per slice, the element it found
+//! within r + margin: a face (the foot of a perpendicular on a piece) or an edge (a kink of
+//! the section: an obstacle's corner, a convex crease between heightfield cells). [`WheelProbe::contact_replayed`] re-evaluates the slices
 //! at a nearby pose against those elements: the face's tangent plane, the edge's ridge. At the
 //! recorded pose it equals the search to rounding; on planes and at corners it stays exact;
 //! on the fractal reference terrain a 3 mm displacement (1 ms at 3 m/s) moves the depth by

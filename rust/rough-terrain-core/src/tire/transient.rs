@@ -89,7 +89,8 @@ pub struct TransientParams {
     pub damping_ratio: f64,
     /// Shortest response time of the slip states, s: the relaxation length is floored at
     /// V_r·τ_min. **ASSUMPTION** 2 ms: twice the 1 ms step, so explicit Euler (stable below
-    /// 2τ_min) and RK4 resolve it, and short against the 0.1 s stops of a braking robot.
+    /// 2τ_min), the midpoint rule and RK4 resolve it, and short against the 0.1 s stops of a
+    /// braking robot.
     pub min_relaxation_time: f64,
 }
 
