@@ -73,14 +73,7 @@ impl TerrainSpec {
     /// Builds the terrain.
     pub fn build(&self) -> Result<Terrain> {
         let shift = |hf: Heightfield, origin: [f64; 2]| -> Result<Terrain> {
-            let (nx, ny, d) = (hf.nx(), hf.ny(), hf.spacing());
-            Ok(Terrain::on_heightfield(Heightfield::new(
-                nx,
-                ny,
-                d,
-                origin,
-                hf.into_heights(),
-            )?))
+            Ok(Terrain::on_heightfield(hf.with_origin(origin)?))
         };
         match self {
             TerrainSpec::Flat => Ok(Terrain::flat()),

@@ -15,7 +15,7 @@ use crate::error::{Result, SimError};
 use crate::params::{
     RobotParams, STUDY_TERRAIN_AMPLITUDE, STUDY_TERRAIN_ITERATIONS, STUDY_TERRAIN_SIZE,
 };
-use crate::terrain::{midpoint_displacement, Heightfield, Terrain};
+use crate::terrain::{midpoint_displacement, Terrain};
 use crate::vehicle::{Effects, Simulator};
 
 /// Measured throughput.
@@ -57,14 +57,9 @@ pub fn reference_terrain() -> Result<Arc<Terrain>> {
         STUDY_TERRAIN_AMPLITUDE,
         2024,
     )?;
-    let (nx, ny, d) = (hf.nx(), hf.ny(), hf.spacing());
-    Ok(Arc::new(Terrain::on_heightfield(Heightfield::new(
-        nx,
-        ny,
-        d,
-        [-1.0, -STUDY_TERRAIN_SIZE / 2.0],
-        hf.into_heights(),
-    )?)))
+    Ok(Arc::new(Terrain::on_heightfield(
+        hf.with_origin([-1.0, -STUDY_TERRAIN_SIZE / 2.0])?,
+    )))
 }
 
 /// The reference robot on `terrain`: default parameters and effects, default step, at 3 m/s

@@ -16,7 +16,7 @@ use rough_terrain_core::maneuvers::{
     braking, traverse, turning, BrakingConfig, ObstacleKind, TraverseConfig, TurningConfig,
 };
 use rough_terrain_core::params::{ObstacleParams, RobotParams};
-use rough_terrain_core::terrain::{midpoint_displacement, Heightfield, Terrain};
+use rough_terrain_core::terrain::{midpoint_displacement, Terrain};
 use rough_terrain_core::vehicle::sim::DEFAULT_DT;
 use rough_terrain_core::vehicle::{ContactUpdate, Effects, Integrator};
 
@@ -56,9 +56,8 @@ fn bump_peak(dt: f64) -> f64 {
 /// The study terrain (`params::STUDY_TERRAIN_*`: 257² points over 8 m, 5 cm amplitude), D = 2.3.
 fn rough_terrain_seeded(seed: u64) -> Arc<Terrain> {
     let hf = midpoint_displacement(8, 2.3, 8.0, 0.05, seed).unwrap();
-    let (nx, ny, d) = (hf.nx(), hf.ny(), hf.spacing());
     Arc::new(Terrain::on_heightfield(
-        Heightfield::new(nx, ny, d, [-1.0, -4.0], hf.into_heights()).unwrap(),
+        hf.with_origin([-1.0, -4.0]).unwrap(),
     ))
 }
 

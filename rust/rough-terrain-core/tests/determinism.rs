@@ -8,16 +8,15 @@ use rough_terrain_core::actuators::drivetrain::DriveCommand;
 use rough_terrain_core::batch::{run_batch, run_case, Case, ManeuverSpec, TerrainSpec};
 use rough_terrain_core::maneuvers::{BrakingConfig, TurningConfig};
 use rough_terrain_core::params::RobotParams;
-use rough_terrain_core::terrain::{midpoint_displacement, Heightfield, Terrain};
+use rough_terrain_core::terrain::{midpoint_displacement, Terrain};
 use rough_terrain_core::vehicle::{Effects, Simulator, Snapshot};
 use rough_terrain_core::SimError;
 use serde_json::json;
 
 fn fractal_terrain(seed: u64) -> Arc<Terrain> {
     let hf = midpoint_displacement(7, 2.3, 8.0, 0.05, seed).unwrap();
-    let (nx, ny, d) = (hf.nx(), hf.ny(), hf.spacing());
     Arc::new(Terrain::on_heightfield(
-        Heightfield::new(nx, ny, d, [-1.0, -4.0], hf.into_heights()).unwrap(),
+        hf.with_origin([-1.0, -4.0]).unwrap(),
     ))
 }
 

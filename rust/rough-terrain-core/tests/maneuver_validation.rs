@@ -7,7 +7,7 @@ use rough_terrain_core::actuators::drivetrain::DriveCommand;
 use rough_terrain_core::actuators::steering::kinematic_turn_radius;
 use rough_terrain_core::maneuvers::{braking, BrakingConfig};
 use rough_terrain_core::params::RobotParams;
-use rough_terrain_core::terrain::{midpoint_displacement, Heightfield, Terrain};
+use rough_terrain_core::terrain::{midpoint_displacement, Terrain};
 use rough_terrain_core::validation::braking_closed_form;
 use rough_terrain_core::vehicle::{Effects, Simulator};
 
@@ -105,9 +105,8 @@ fn locked_rear_wheels_spin_the_robot_only_with_the_combined_slip_weights() {
     // their lateral grip and the robot stops straight (0 of 150). Three seeds are checked here.
     let yaw_change = |seed: u64, combined_slip: bool| {
         let hf = midpoint_displacement(8, 2.5, 8.0, 0.05, seed).unwrap();
-        let (nx, ny, d) = (hf.nx(), hf.ny(), hf.spacing());
         let terrain = Arc::new(Terrain::on_heightfield(
-            Heightfield::new(nx, ny, d, [-1.0, -4.0], hf.into_heights()).unwrap(),
+            hf.with_origin([-1.0, -4.0]).unwrap(),
         ));
         let effects = Effects {
             combined_slip,

@@ -353,14 +353,12 @@ impl Env {
                             tc.amplitude,
                             seed,
                         )?;
-                        let (nx, ny, d) = (hf.nx(), hf.ny(), hf.spacing());
-                        let hf =
-                            Arc::new(Heightfield::new(nx, ny, d, tc.origin, hf.into_heights())?);
+                        let hf = Arc::new(hf.with_origin(tc.origin)?);
                         self.heightfield = Some((key.0, key.1, hf.clone()));
                         hf
                     }
                 };
-                Ok(Terrain::on_heightfield((*hf).clone()))
+                Ok(Terrain::on_shared_heightfield(hf))
             }
         }
     }

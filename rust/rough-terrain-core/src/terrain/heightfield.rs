@@ -240,6 +240,14 @@ impl Heightfield {
         &self.heights
     }
 
+    /// The same heightfield moved so that grid point (0, 0) is at `origin` (world, m; finite).
+    pub fn with_origin(mut self, origin: [f64; 2]) -> Result<Self> {
+        check_finite("origin[0]", origin[0])?;
+        check_finite("origin[1]", origin[1])?;
+        (self.x0, self.y0) = (origin[0], origin[1]);
+        Ok(self)
+    }
+
     /// Takes the heights out.
     pub fn into_heights(self) -> Vec<f64> {
         self.heights
@@ -876,6 +884,23 @@ mod tests {
             .with_section_tolerance(0.0)
             .unwrap_err();
         assert!(err.to_string().contains("section_tolerance"), "{err}");
+        let err = Heightfield::flat(2, 2, 0.1, [0.0, 0.0], 0.0)
+            .unwrap()
+            .with_origin([f64::NAN, 0.0])
+            .unwrap_err();
+        assert!(err.to_string().contains("origin[0]"), "{err}");
+    }
+
+    #[test]
+    fn moving_the_origin_is_building_it_there() {
+        let z: Vec<f64> = (0..20).map(|k| (k as f64 * 0.7).sin() * 0.1).collect();
+        let built = Heightfield::new(5, 4, 0.25, [-1.5, 2.0], z.clone()).unwrap();
+        let moved = Heightfield::new(5, 4, 0.25, [3.0, 3.0], z)
+            .unwrap()
+            .with_origin([-1.5, 2.0])
+            .unwrap();
+        assert_eq!(moved, built);
+        assert_eq!(moved.height(-1.2, 2.3), built.height(-1.2, 2.3));
     }
 
     /// Linear interpolation of the polyline at s.

@@ -13,6 +13,8 @@
 //! ramp holds its closed x range and lateral band; a ditch is open, so its rim belongs to the
 //! ground around it.
 
+use std::sync::Arc;
+
 use nalgebra::Vector3;
 
 use super::heightfield::Heightfield;
@@ -263,8 +265,8 @@ pub enum Ground {
         /// Constant gradient (∂z/∂x, ∂z/∂y).
         gradient: [f64; 2],
     },
-    /// A heightfield (for example fractal terrain).
-    Heightfield(Heightfield),
+    /// A heightfield (for example fractal terrain), shared by the terrains built on it.
+    Heightfield(Arc<Heightfield>),
 }
 
 impl Profile for Ground {
@@ -342,6 +344,12 @@ impl Terrain {
 
     /// A heightfield as ground, no obstacles.
     pub fn on_heightfield(heightfield: Heightfield) -> Self {
+        Self::on_shared_heightfield(Arc::new(heightfield))
+    }
+
+    /// Ground given by a heightfield that other terrains share (its obstacles are this
+    /// terrain's own), no obstacles.
+    pub fn on_shared_heightfield(heightfield: Arc<Heightfield>) -> Self {
         Self {
             ground: Ground::Heightfield(heightfield),
             obstacles: Vec::new(),
