@@ -11,7 +11,7 @@ use std::sync::Arc;
 use rayon::prelude::*;
 
 use rough_terrain_core::maneuvers::traverse::{obstacle_terrain, TRAVERSE_DT};
-use rough_terrain_core::maneuvers::turning::path_error;
+use rough_terrain_core::maneuvers::turning::{path_error, TurningResult};
 use rough_terrain_core::maneuvers::{
     braking, traverse, turning, BrakingConfig, ObstacleKind, TraverseConfig, TurningConfig,
 };
@@ -63,6 +63,17 @@ fn rough_terrain_seeded(seed: u64) -> Arc<Terrain> {
 
 fn rough_terrain() -> Arc<Terrain> {
     rough_terrain_seeded(11)
+}
+
+/// The default robot's turn on [`rough_terrain`].
+fn turn_on_rough_ground(cfg: TurningConfig) -> TurningResult {
+    turning(
+        &RobotParams::default(),
+        Effects::default(),
+        rough_terrain(),
+        &cfg,
+    )
+    .unwrap()
 }
 
 fn no_combined_slip() -> Effects {
@@ -151,17 +162,10 @@ fn the_midpoint_rule_agrees_with_rk4() {
         }
     }
     let turn = |integrator| {
-        let cfg = TurningConfig {
+        turn_on_rough_ground(TurningConfig {
             integrator,
             ..TurningConfig::default()
-        };
-        turning(
-            &RobotParams::default(),
-            Effects::default(),
-            rough_terrain(),
-            &cfg,
-        )
-        .unwrap()
+        })
     };
     let (a, b) = (turn(Integrator::Midpoint), turn(Integrator::RungeKutta4));
     let e = path_error(&a.path_x, &a.path_y, &b.path_x, &b.path_y).unwrap();
@@ -171,8 +175,8 @@ fn the_midpoint_rule_agrees_with_rk4() {
 
 #[test]
 fn replaying_the_contacts_within_a_step_changes_the_metrics_by_under_half_a_percent() {
-    // The default searches the contacts once per step and replays them at the later RK
-    // stages; the reference searches at every stage.
+    // The default searches the contacts once per step and replays them at the step's later
+    // stage; the reference searches at every stage.
     let run = |terrain: Arc<Terrain>, speed: f64, update: ContactUpdate| {
         let cfg = BrakingConfig {
             speed,
@@ -198,17 +202,10 @@ fn replaying_the_contacts_within_a_step_changes_the_metrics_by_under_half_a_perc
         }
     }
     let turn = |update: ContactUpdate| {
-        let cfg = TurningConfig {
+        turn_on_rough_ground(TurningConfig {
             contact_update: update,
             ..TurningConfig::default()
-        };
-        turning(
-            &RobotParams::default(),
-            Effects::default(),
-            rough_terrain(),
-            &cfg,
-        )
-        .unwrap()
+        })
     };
     let (a, b) = (
         turn(ContactUpdate::PerStep),
