@@ -54,5 +54,14 @@ def test_bad_inputs_raise_clear_errors():
         maneuvers.braking(-2.0)
     with pytest.raises(rte.ParseError, match="nonsense"):
         maneuvers.braking(2.0, nonsense=1)
+    # The error gives the path of the field at fault and the choices.
+    with pytest.raises(rte.ParseError, match=r"`maneuver\.config\.integrator`.*`runge_kutta4`"):
+        maneuvers.braking(2.0, integrator="euler")
     with pytest.raises(rte.UnknownParameterError, match="trench"):
         maneuvers.traverse("ditch", 2.0, sizes={"trench": {"width": 1.0}})
+
+
+def test_the_integrator_can_be_chosen():
+    mid = maneuvers.braking(2.0).stopping_distance
+    rk4 = maneuvers.braking(2.0, integrator="runge_kutta4").stopping_distance
+    assert mid != rk4 and rk4 == pytest.approx(mid, rel=1e-3)

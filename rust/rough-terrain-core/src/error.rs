@@ -3,6 +3,7 @@
 //! Every fallible operation returns [`SimError`]; the Python bindings map each variant to its
 //! own exception class. Panics are reserved for bugs.
 
+use serde::de::DeserializeOwned;
 use thiserror::Error;
 
 /// Errors raised by the simulator core.
@@ -115,5 +116,80 @@ pub fn check_open_interval(field: &str, value: f64, lo: f64, hi: f64) -> Result<
             value,
             format!("must lie in ({lo}, {hi})"),
         ))
+    }
+}
+
+/// Deserialises a `T` from JSON text; the error names `what` was parsed and the path of the
+/// field at fault, e.g. "cannot parse case: at `config.integrator`: unknown variant `euler`,
+/// expected `midpoint` or `runge_kutta4`".
+pub fn parse_json<T: DeserializeOwned>(what: &str, text: &str) -> Result<T> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    let value = serde_path_to_error::deserialize(&mut de).map_err(|e| parse_failure(what, e))?;
+    de.end().map_err(|e| SimError::Parse {
+        what: what.into(),
+        detail: e.to_string(),
+    })?;
+    Ok(value)
+}
+
+/// [`parse_json`] from a JSON tree.
+pub fn from_json_value<T: DeserializeOwned>(what: &str, value: serde_json::Value) -> Result<T> {
+    serde_path_to_error::deserialize(value).map_err(|e| parse_failure(what, e))
+}
+
+fn parse_failure(what: &str, e: serde_path_to_error::Error<serde_json::Error>) -> SimError {
+    let path = e.path().to_string();
+    let detail = if path == "." {
+        e.inner().to_string()
+    } else {
+        format!("at `{path}`: {}", e.inner())
+    };
+    SimError::Parse {
+        what: what.into(),
+        detail,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Inner {
+        #[allow(dead_code)]
+        speed: f64,
+    }
+
+    #[derive(Debug, serde::Deserialize)]
+    struct Outer {
+        #[allow(dead_code)]
+        config: Inner,
+    }
+
+    #[test]
+    fn parse_errors_name_the_field_path() {
+        let err = parse_json::<Outer>("case", r#"{"config": {"speed": "fast"}}"#).unwrap_err();
+        let text = err.to_string();
+        assert!(
+            text.starts_with("cannot parse case: at `config.speed`: invalid type"),
+            "{text}"
+        );
+        let err = from_json_value::<Outer>("case", serde_json::json!({"config": {"sped": 1.0}}))
+            .unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("at `config.sped`: unknown field `sped`, expected `speed`"),
+            "{err}"
+        );
+        let err = parse_json::<Outer>("case", r#"{"config": {"speed": 1.0}} x"#).unwrap_err();
+        assert!(err.to_string().contains("trailing characters"), "{err}");
+        assert_eq!(
+            parse_json::<Outer>("case", r#"{"config": {"speed": 2.5}}"#)
+                .unwrap()
+                .config
+                .speed,
+            2.5
+        );
     }
 }

@@ -485,10 +485,7 @@ impl RobotParams {
 
     /// Builds and validates a parameter set from a JSON tree (all fields required).
     pub fn from_value(value: Value) -> Result<Self> {
-        let params: RobotParams = serde_json::from_value(value).map_err(|e| SimError::Parse {
-            what: "robot parameters".into(),
-            detail: e.to_string(),
-        })?;
+        let params: RobotParams = crate::error::from_json_value("robot parameters", value)?;
         params.validate()?;
         Ok(params)
     }

@@ -6,19 +6,14 @@ use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rough_terrain_core::batch::{run_batch, run_case, Case, CaseResult};
+use rough_terrain_core::error::parse_json;
 use rough_terrain_core::maneuvers::history::CHANNELS;
 use rough_terrain_core::maneuvers::History;
-use rough_terrain_core::SimError;
 
 use crate::errors::{bad_argument, to_py, IntoPyResult};
 
 fn parse_case(text: &str) -> PyResult<Case> {
-    serde_json::from_str(text).map_err(|e| {
-        to_py(SimError::Parse {
-            what: "case".into(),
-            detail: e.to_string(),
-        })
-    })
+    parse_json("case", text).map_err(to_py)
 }
 
 fn history_dict<'py>(py: Python<'py>, h: History) -> PyResult<Bound<'py, PyDict>> {

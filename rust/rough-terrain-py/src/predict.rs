@@ -3,26 +3,19 @@
 
 use pyo3::prelude::*;
 use rough_terrain_core::batch::TerrainSpec;
+use rough_terrain_core::error::parse_json;
 use rough_terrain_core::predict::{predict, run_up_snapshot, PredictRequest};
 use rough_terrain_core::vehicle::Effects;
-use rough_terrain_core::{RobotParams, SimError};
+use rough_terrain_core::RobotParams;
 
-use crate::errors::{bad_argument, to_py, IntoPyResult};
-
-fn parse_error(what: &str, e: serde_json::Error) -> PyErr {
-    to_py(SimError::Parse {
-        what: what.into(),
-        detail: e.to_string(),
-    })
-}
+use crate::errors::{bad_argument, IntoPyResult};
 
 /// Runs a prediction request (JSON) over `threads` workers (None: all cores) with the GIL
 /// released; returns the prediction as JSON.
 #[pyfunction]
 #[pyo3(signature = (request, threads=None))]
 fn predict_json(py: Python<'_>, request: &str, threads: Option<usize>) -> PyResult<String> {
-    let req: PredictRequest =
-        serde_json::from_str(request).map_err(|e| parse_error("prediction request", e))?;
+    let req: PredictRequest = parse_json("prediction request", request).py()?;
     if threads == Some(0) {
         return Err(bad_argument("threads", "must be >= 1"));
     }
@@ -47,9 +40,9 @@ fn run_up_snapshot_json(
     effects: Option<&str>,
 ) -> PyResult<String> {
     let p = RobotParams::from_json(params).py()?;
-    let t: TerrainSpec = serde_json::from_str(terrain).map_err(|e| parse_error("terrain", e))?;
+    let t: TerrainSpec = parse_json("terrain", terrain).py()?;
     let e: Effects = match effects {
-        Some(text) => serde_json::from_str(text).map_err(|e| parse_error("effects", e))?,
+        Some(text) => parse_json("effects", text).py()?,
         None => Effects::default(),
     };
     let snap = py

@@ -499,10 +499,7 @@ impl EnvConfig {
         })?;
         let mut tree = serde_json::to_value(Self::for_task(task)).expect("config serialises");
         merge(&mut tree, user);
-        let config: EnvConfig = serde_json::from_value(tree).map_err(|e| SimError::Parse {
-            what: "environment config".into(),
-            detail: e.to_string(),
-        })?;
+        let config: EnvConfig = crate::error::from_json_value("environment config", tree)?;
         config.validate()?;
         Ok(config)
     }
@@ -722,10 +719,7 @@ impl ResetOptions {
         if v.is_null() {
             return Ok(Self::default());
         }
-        let o: ResetOptions = serde_json::from_value(v).map_err(|e| SimError::Parse {
-            what: "reset options".into(),
-            detail: e.to_string(),
-        })?;
+        let o: ResetOptions = crate::error::from_json_value("reset options", v)?;
         o.validate()?;
         Ok(o)
     }
