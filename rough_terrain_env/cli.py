@@ -13,11 +13,19 @@ import sys
 from collections.abc import Callable, Sequence
 
 from rough_terrain_env import __version__, _core
-from rough_terrain_env.commands import bench, predict, reproduce, sobol, uncertainty, validate
+from rough_terrain_env.commands import (
+    bench,
+    controllers,
+    predict,
+    reproduce,
+    sobol,
+    uncertainty,
+    validate,
+)
 
 #: Modules providing subcommands, each with ``register(subparsers) -> None`` that sets
 #: ``func`` on its parser to a callable taking the parsed namespace and returning an exit code.
-COMMANDS = (validate, bench, reproduce, sobol, uncertainty, predict)
+COMMANDS = (validate, bench, reproduce, sobol, uncertainty, predict, controllers)
 
 
 def build_parser() -> argparse.ArgumentParser:

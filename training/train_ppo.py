@@ -13,25 +13,29 @@ obstacle or passed it) and how episodes ended.
 from __future__ import annotations
 
 import argparse
-import collections
 import json
+import pickle
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 
 def _make_env(args: argparse.Namespace, num_envs: int, seed: int) -> Any:
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from rough_terrain_env.envs import normal_randomization
     from rough_terrain_env.envs.sb3 import make_sb3_vec_env
+
+    env = make_sb3_vec_env(args.env_id, num_envs, seed=seed, threads=args.threads,
+                           **_env_kwargs(args))
+    return VecMonitor(env, info_keywords=("is_success",))
+
+
+def _env_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    from rough_terrain_env.envs import normal_randomization
 
     kwargs: dict[str, Any] = {"sensor_noise": args.sensor_noise}
     if args.uncertainty > 0:
         kwargs["randomization"] = normal_randomization(args.uncertainty)
-    env = make_sb3_vec_env(args.env_id, num_envs, seed=seed, threads=args.threads, **kwargs)
-    return VecMonitor(env, info_keywords=("is_success",))
+    return kwargs
 
 
 def train(args: argparse.Namespace) -> Path:
@@ -68,37 +72,32 @@ def train(args: argparse.Namespace) -> Path:
 
 
 def evaluate(args: argparse.Namespace, model_path: Path) -> dict[str, Any]:
-    """Runs the deterministic policy for ``args.episodes`` episodes on fresh seeds."""
+    """Runs the deterministic policy for ``args.episodes`` episodes on fresh seeds
+    (``rough_terrain_env.analysis.controllers.evaluate``, as for the scripted baselines)."""
     from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
 
-    venv = _make_env(args, args.eval_envs, args.seed + 10_000)
-    stats = model_path.parent / "vecnormalize.pkl"
-    env = VecNormalize.load(str(stats), venv) if stats.exists() else VecNormalize(venv)
-    env.training = False
-    env.norm_reward = False
+    from rough_terrain_env.analysis import controllers
+
     model = PPO.load(model_path, device="cpu")
-    obs: Any = env.reset()
-    ends: collections.Counter[str] = collections.Counter()
-    returns: list[float] = []
-    running = np.zeros(args.eval_envs)
-    while sum(ends.values()) < args.episodes:
-        action, _ = model.predict(obs, deterministic=True)
-        obs, reward, dones, infos = env.step(action)
-        running += env.get_original_reward()
-        for i in np.flatnonzero(dones):
-            ends[infos[i]["end_reason"]] += 1
-            returns.append(float(running[i]))
-            running[i] = 0.0
-    env.close()
-    n = sum(ends.values())
-    success = sum(ends[k] for k in ("stopped", "avoided", "cleared", "turn_completed"))
-    result = {
-        "episodes": n,
-        "success_rate": success / n,
-        "mean_return": float(np.mean(returns)),
-        "end_reasons": dict(ends.most_common()),
-    }
+    stats_path = model_path.parent / "vecnormalize.pkl"
+    # VecNormalize's pickle holds the observation statistics; normalising needs no VecEnv.
+    stats = pickle.loads(stats_path.read_bytes()) if stats_path.exists() else None
+
+    def act(obs: Any) -> Any:
+        if stats is not None:
+            obs = stats.normalize_obs(obs)
+        return model.predict(obs, deterministic=True)[0]
+
+    score = controllers.evaluate(
+        args.env_id,
+        controllers.Policy(act, name=f"PPO {model_path}"),
+        episodes=args.episodes,
+        num_envs=args.eval_envs,
+        seed=args.seed + 10_000,
+        threads=args.threads,
+        **_env_kwargs(args),
+    )
+    result = score.to_dict()
     print(json.dumps(result, indent=2))
     return result
 

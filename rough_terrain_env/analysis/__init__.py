@@ -6,5 +6,7 @@
 * :mod:`~rough_terrain_env.analysis.uncertainty`: uncertainty propagation (section 4.4);
 * :mod:`~rough_terrain_env.analysis.validation`: bump, ramp and ditch traversals (chapter 3);
 * :mod:`~rough_terrain_env.analysis.predict`: maneuver outcome bands from a snapshot;
+* :mod:`~rough_terrain_env.analysis.controllers`: baseline controllers and policies scored on
+  the environments;
 * :mod:`~rough_terrain_env.analysis.figures`: headless PNG figures like the thesis's.
 """

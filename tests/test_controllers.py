@@ -1,0 +1,69 @@
+"""Controller benchmarks: the baselines, the scoring, and the command."""
+
+import json
+
+import numpy as np
+import pytest
+
+from rough_terrain_env.analysis import controllers
+from rough_terrain_env.cli import main
+
+
+def test_braking_at_range_beats_holding_speed_on_the_same_episodes():
+    kwargs = {"episodes": 48, "num_envs": 16, "seed": 3}
+    hold = controllers.evaluate("RoughTerrain/Braking-v0", controllers.SpeedHold(4.0), **kwargs)
+    brake = controllers.evaluate("RoughTerrain/Braking-v0", controllers.BrakeAtRange(4.0),
+                                 **kwargs)
+    for s in (hold, brake):
+        assert sum(s.end_reasons.values()) == s.episodes == 48
+        lo, hi = s.success_interval
+        assert lo <= s.success_rate <= hi
+        assert s.mean_duration > 0
+    # Driving on into the obstacle mostly collides; braking at the stopping distance stops.
+    assert hold.end_reasons.get("collision", 0) > 40
+    assert brake.success_rate > hold.success_rate + 0.2
+    assert brake.end_reasons.get("stopped", 0) > 10
+    again = controllers.evaluate("RoughTerrain/Braking-v0", controllers.BrakeAtRange(4.0),
+                                 **kwargs)
+    assert {**again.to_dict(), "wall_time": 0} == {**brake.to_dict(), "wall_time": 0}
+
+
+def test_a_policy_is_scored_like_a_baseline():
+    throttle = controllers.evaluate("RoughTerrain/Bump-v0", controllers.ConstantThrottle(0.6),
+                                    episodes=8, num_envs=4)
+    same = controllers.Policy(lambda o: np.tile([0.6, 0.0], (len(o), 1)), name="by hand")
+    policy = controllers.evaluate("RoughTerrain/Bump-v0", same, episodes=8, num_envs=4)
+    assert policy.controller == "by hand"
+    assert policy.end_reasons == throttle.end_reasons
+    assert policy.mean_return == throttle.mean_return
+    bad = controllers.Policy(lambda o: np.zeros((len(o), 3)), name="three outputs")
+    with pytest.raises(ValueError, match="three outputs: actions must have shape"):
+        controllers.evaluate("RoughTerrain/Bump-v0", bad, episodes=2, num_envs=2)
+
+
+def test_wilson_interval_and_controller_specs():
+    lo, hi = controllers.wilson_interval(50, 100)
+    assert lo == pytest.approx(0.4038, abs=1e-4) and hi == pytest.approx(0.5962, abs=1e-4)
+    assert controllers.wilson_interval(0, 32)[0] == 0.0
+    with pytest.raises(ValueError, match="n must be"):
+        controllers.wilson_interval(0, 0)
+    assert isinstance(controllers.parse_controller("speed:2.9:1.5"), controllers.SpeedHold)
+    assert controllers.parse_controller("brake:4:2:0.3").margin == 0.3
+    for spec, message in [("bogus:1", "unknown kind"), ("speed", "takes 1 to 2"),
+                          ("speed:fast", "expected numbers"), ("throttle:2", "throttle must"),
+                          ("brake:4:-1", "deceleration must")]:
+        with pytest.raises(ValueError, match=message):
+            controllers.parse_controller(spec)
+    with pytest.raises(ValueError, match="vel_x"):
+        controllers.SpeedHold(2.0).bind(["roll", "pitch"])
+
+
+def test_the_command_writes_scores_and_rejects_bad_specs(capsys):
+    assert main(["controllers", "--env", "Bump-v0", "--controller", "throttle:1",
+                 "--controller", "speed:2", "--episodes", "6", "--num-envs", "3",
+                 "--json", "-"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["controller"] for r in rows] == ["throttle 1", "speed hold 2 m/s"]
+    assert all(r["episodes"] == 6 for r in rows)
+    assert main(["controllers", "--controller", "warp:9"]) == 2
+    assert "unknown kind" in capsys.readouterr().err
