@@ -158,3 +158,40 @@ impl ForwardStop {
         horizontal_velocity(sim).dot(&self.ahead) < stop_speed
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::terrain::Terrain;
+    use crate::vehicle::state::VEL;
+
+    #[test]
+    fn the_stop_is_the_end_of_the_forward_motion() {
+        let mut sim = Simulator::new(
+            &RobotParams::default(),
+            Effects::default(),
+            Arc::new(Terrain::flat()),
+            1e-3,
+        )
+        .unwrap();
+        // Heading 30°, moving forward: the direction of travel is the heading.
+        sim.place(0.0, 0.0, std::f64::consts::FRAC_PI_6, 2.0)
+            .unwrap();
+        let stop = ForwardStop::at(&sim);
+        let with_velocity = |sim: &mut Simulator<Terrain>, v: [f64; 3]| {
+            let mut st = *sim.state();
+            st.0[VEL..VEL + 3].copy_from_slice(&v);
+            sim.set_state(st).unwrap();
+        };
+        assert!(!stop.reached(&sim, 0.01));
+        with_velocity(&mut sim, [0.05, 0.0, 0.0]);
+        assert!(!stop.reached(&sim, 0.01));
+        // Rolling back at 0.5 m/s, or sliding sideways at 0.5 m/s: the forward motion has
+        // ended although the speed is well above the threshold.
+        with_velocity(&mut sim, [-0.5, 0.0, 0.0]);
+        assert!(stop.reached(&sim, 0.01));
+        with_velocity(&mut sim, [0.0, 0.5, 0.0]);
+        assert!(stop.reached(&sim, 0.01));
+        assert!((horizontal_velocity(&sim).norm() - 0.5).abs() < 1e-12);
+    }
+}
