@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import collections
 import math
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol
@@ -87,7 +88,7 @@ class SpeedHold:
     speed: float
     gain: float = 1.0
     name: str = ""
-    _vx: int = field(default=-1, repr=False)
+    _vx: int = field(default=-1, init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.speed) and self.speed > 0):
@@ -116,7 +117,7 @@ class BrakeAtRange:
     margin: float = 0.2
     gain: float = 1.0
     name: str = ""
-    _cols: list[int] = field(default_factory=list, repr=False)
+    _cols: list[int] = field(default_factory=list, init=False, repr=False)
 
     def __post_init__(self) -> None:
         for label, v in (("speed", self.speed), ("deceleration", self.deceleration),
@@ -206,8 +207,6 @@ def evaluate(
     ``seed + i``, so every controller evaluated with the same arguments meets the same
     episodes as long as their lengths agree.
     """
-    import time
-
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     if num_envs < 1:

@@ -13,17 +13,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from rough_terrain_env.commands._args import int_at_least
 from rough_terrain_env.commands._output import write_json
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from exc
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
-    return value
 
 
 def register(sub: Any) -> None:
@@ -35,13 +26,13 @@ def register(sub: Any) -> None:
     p.add_argument("--controller", action="append", metavar="SPEC",
                    help="throttle:U, speed:V[:GAIN] or brake:V[:DECEL[:MARGIN]] (repeatable; "
                         "default: throttle:1 and speed holds at 1.5 and 3 m/s)")
-    p.add_argument("--episodes", type=_positive_int, default=200)
-    p.add_argument("--num-envs", type=_positive_int, default=32)
+    p.add_argument("--episodes", type=int_at_least(1), default=200)
+    p.add_argument("--num-envs", type=int_at_least(1), default=32)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--uncertainty", type=float, default=0.0,
                    help="normal randomisation with u = 3 sigma / mean (0: nominal parameters)")
     p.add_argument("--sensor-noise", action="store_true")
-    p.add_argument("--threads", type=_positive_int, default=None)
+    p.add_argument("--threads", type=int_at_least(1), default=None)
     p.add_argument("--json", metavar="PATH", help="write the scores as JSON (- for stdout)")
     p.set_defaults(func=_run)
 

@@ -13,17 +13,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from rough_terrain_env.commands._args import int_at_least
 from rough_terrain_env.commands._output import write_json
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from exc
-    if v < 2:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 2, got {v}")
-    return v
 
 
 def engine_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -110,7 +101,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                         help="simulation: Table 4.1 on fractal terrain; closed-form: the "
                              "analytic stopping distance; stiff: the simulation with "
                              "near-rigid springs (section 4.3.2)")
-    parser.add_argument("--n", type=_positive_int, default=256,
+    parser.add_argument("--n", type=int_at_least(2), default=256,
                         help="base sample size (a power of two; runs = n (k + 2)); "
                              "the thesis: about 1000")
     parser.add_argument("--seed", type=int, default=0, help="seed of the sample's scrambling")
