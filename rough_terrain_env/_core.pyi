@@ -184,7 +184,7 @@ def run_up_snapshot_json(
     speed: float,
     steer: float = 0.0,
     time: float = 0.3,
-    dt: float = 1e-3,
+    dt: float = ...,
     effects: str | None = None,
 ) -> str: ...
 def braking_closed_form(cases: NDArray[np.float64], model: str) -> NDArray[np.float64]: ...
@@ -198,6 +198,7 @@ def thesis_factors_json(params: str, roughness: float) -> str: ...
 def stiff_params_json(params: str, peak_friction: float) -> str: ...
 def realised_sliding_friction_of(params: str, v0: float) -> float: ...
 
+DEFAULT_DT: float
 STIFF_DT: float
 SOBOL_RANGE: float
 NOMINAL_ROUGHNESS: float

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from rough_terrain_env.cli import main
 
 
@@ -35,7 +37,8 @@ def test_bench_reports_throughput(capsys):
     assert result["substeps_per_second_per_core"] > 0 and result["repeats"] == 3
     lo, hi = result["substeps_per_second_per_core_range"]
     assert lo <= result["substeps_per_second_per_core"] <= hi
-    assert result["realtime_factor_per_core"] == result["substeps_per_second_per_core"] * 1e-3
+    assert result["realtime_factor_per_core"] == pytest.approx(
+        result["substeps_per_second_per_core"] * result["dt"], rel=1e-12)
     assert result["bytes_per_simulator"] < 1_000_000
     assert main(["bench", "--repeats", "0"]) == 2
     assert "repeats" in capsys.readouterr().err

@@ -347,11 +347,12 @@ def test_validation_obstacle_on_fractal_ground() -> None:
 
 
 def test_divergence_truncates_with_the_reason_in_info() -> None:
-    # A tire 1000x too stiff for a 4 ms step: the integrator blows up within the first control step.
+    # A tire 10**5 times too stiff for a 4 ms step: the integrator blows up within the first
+    # control step.
     env = gym.make(
         "RoughTerrain/Bump-v0",
         physics_dt=0.004,
-        params={"tire.stiffness": 6.0e6},
+        params={"tire.stiffness": 6.0e8},
         config={"settle_time": 0.0},
     )
     obs, _ = env.reset(seed=0)

@@ -143,12 +143,12 @@ def test_vector_env_rejects_bad_actions_and_seeds() -> None:
 
 
 def test_vector_info_reports_divergence_with_a_reason() -> None:
-    # A tire 1000x too stiff for a 4 ms step diverges within the first control step.
+    # A tire 10**5 times too stiff for a 4 ms step diverges within the first control step.
     venv = RoughTerrainVectorEnv(
         "bump",
         2,
         physics_dt=0.004,
-        params={"tire.stiffness": 6.0e6},
+        params={"tire.stiffness": 6.0e8},
         config={"settle_time": 0.0},
     )
     venv.reset(seed=0)

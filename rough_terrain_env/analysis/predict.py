@@ -105,7 +105,8 @@ def parameter_samples(m: int, u: float, *, seed: int = 0, params: Params | None 
 
 def run_up_snapshot(speed: float = 3.0, *, terrain: maneuvers.TerrainSpec | None = None,
                     params: Params | None = None, start: tuple[float, float, float] = (0, 0, 0),
-                    steer: float = 0.0, time: float = 0.5, dt: float = 1e-3) -> dict[str, Any]:
+                    steer: float = 0.0, time: float = 0.5,
+                    dt: float = _core.DEFAULT_DT) -> dict[str, Any]:
     """A snapshot of the robot after driving ``time`` s from ``start`` (x, y, yaw) at
     ``speed`` under the speed controller: a running simulation to predict from."""
     p = params if params is not None else Params.defaults()
@@ -188,7 +189,7 @@ class Prediction:
 def predict(snapshot: dict[str, Any], candidates: Sequence[Candidate],
             samples: Sequence[dict[str, Any]], *, terrain: maneuvers.TerrainSpec | None = None,
             obstacles: Sequence[Obstacle] = (), horizon: float = 2.0,
-            path_interval: float = 0.05, dt: float = 1e-3, stop_speed: float = 0.02,
+            path_interval: float = 0.05, dt: float = _core.DEFAULT_DT, stop_speed: float = 0.02,
             quantiles: tuple[float, float] = (0.05, 0.95), keep_runs: bool = False,
             threads: int | None = None) -> Prediction:
     """Simulates every candidate under every parameter sample from ``snapshot``.

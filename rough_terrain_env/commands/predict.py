@@ -15,6 +15,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from rough_terrain_env import _core
 from rough_terrain_env.commands._output import write_json
 
 
@@ -94,8 +95,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     parser.add_argument("--horizon", type=float, default=2.0, help="seconds to predict")
     parser.add_argument("--obstacle", type=_obstacle, action="append", default=[],
                         metavar="X,Y,R", help="a cylinder to avoid (repeatable)")
-    parser.add_argument("--dt", type=float, default=1e-3,
-                        help="integrator step, s (at most 0.005; 1 ms is the converged step)")
+    parser.add_argument("--dt", type=float, default=_core.DEFAULT_DT,
+                        help="integrator step, s (at most 0.005; the default is the step the "
+                             "convergence study justifies)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the parameter samples")
     parser.add_argument("--threads", type=int, default=None)
     parser.add_argument("--json", metavar="PATH", help="write the bands as JSON (- for stdout)")

@@ -103,7 +103,7 @@ RANDOMIZATION = """
 ARGUMENTS = """
     ## Arguments
 
-    ``gymnasium.make(ID, render_mode=None, control_hz=50, physics_dt=0.001, time_limit=None,
+    ``gymnasium.make(ID, render_mode=None, control_hz=50, physics_dt=None, time_limit=None,
     randomization=None, params=None, sensor_noise=False, drive="throttle", scan=None,
     terrain=None, config=None)``; see :class:`~rough_terrain_env.envs.base.RoughTerrainEnv`.
     ``gymnasium.make_vec(ID, num_envs=N)`` builds the native vector environment

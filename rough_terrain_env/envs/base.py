@@ -53,9 +53,10 @@ class RoughTerrainEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     Args:
         render_mode: ``None`` or ``"rgb_array"`` (headless top and side views).
-        control_hz: agent rate, Hz (default 50); the physics substeps (1 ms) are hidden.
-        physics_dt: physics step, s (default 0.001; ``1 / (control_hz * physics_dt)`` must be
-            a whole number).
+        control_hz: agent rate, Hz (default 50); the physics substeps are hidden.
+        physics_dt: physics step, s (default 0.002 for braking and turning on fractal
+            ground, 0.001 for the sharp-edged obstacles; ``1 / (control_hz * physics_dt)``
+            must be a whole number).
         time_limit: truncation time after the hand-over, s (task default if None).
         randomization: ``"nominal"`` or a dict from
             :func:`~rough_terrain_env.envs.normal_randomization` /

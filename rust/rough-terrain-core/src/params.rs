@@ -141,7 +141,7 @@ pub struct SuspensionParams {
     pub travel_extension: f64,
     /// Stiffness of the bump and droop stops beyond the travel limits, N/m.
     /// **ASSUMPTION** 2e4 N/m: 40x the spring, stiff enough to stop the wheel in a few mm
-    /// at the peak loads of the bump runs, soft enough for a 1 ms step.
+    /// at the peak loads of the bump runs, soft enough for a 2 ms step (ω dt = 0.64).
     pub stop_stiffness: f64,
     /// Damping of the stops, N·s/m. **ASSUMPTION** 60 N·s/m (about critical for the wheel
     /// mass on the stop spring).
@@ -170,7 +170,7 @@ pub struct DriveParams {
     pub max_torque: f64,
     /// Gain of the wheel-locking brake controller (section 4.2.1: a proportional controller
     /// drives the rear wheels' angular velocity to zero), N·m·s/rad per wheel.
-    /// **ASSUMPTION** 0.5: with 0.0004 kg·m² spin inertia the wheel stops within ~1 ms.
+    /// **ASSUMPTION** 0.5: with 0.0004 kg·m² spin inertia the wheel's time constant is 0.8 ms.
     pub brake_gain: f64,
     /// Largest brake torque per wheel, N·m. **ASSUMPTION** 2.0: well above the 0.5 N·m a
     /// rear tire can transmit, so the wheels lock.

@@ -619,7 +619,7 @@ mod tests {
             3.0,
             0.0,
             0.3,
-            1e-3,
+            crate::vehicle::sim::DEFAULT_DT,
         )
         .unwrap();
         PredictRequest {
@@ -631,7 +631,7 @@ mod tests {
             obstacles: vec![],
             horizon,
             path_interval: 0.05,
-            dt: 1e-3,
+            dt: crate::vehicle::sim::DEFAULT_DT,
             stop_speed: 0.01,
             quantiles: [0.05, 0.95],
             keep_runs: true,
@@ -827,7 +827,7 @@ mod tests {
             3.0,
             0.0,
             0.2,
-            1e-3,
+            crate::vehicle::sim::DEFAULT_DT,
         )
         .unwrap();
         let a = predict(&req, Some(1)).unwrap();

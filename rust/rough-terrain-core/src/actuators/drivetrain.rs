@@ -108,18 +108,48 @@ pub fn speed_control_torque(v_des: f64, v_act: f64, omega_diff: f64, params: &Dr
     demand.clamp(lo, hi)
 }
 
+/// What the wheel-lock brake knows of the wheel it holds, so that it can act on the spin rate
+/// at the end of the integrator step (see [`lock_brake_torque`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SpinLead {
+    /// Torque on the wheel's spin besides the brake (tire, gyroscopic and bias terms), N·m.
+    pub other_torque: f64,
+    /// Spin inertia I_s, kg·m².
+    pub inertia: f64,
+    /// Horizon h, s: the integrator step; 0 gives the continuous-time law.
+    pub horizon: f64,
+}
+
 /// Brake torque on one rear wheel that drives its spin rate `omega` (rad/s) to zero
-/// (section 4.2.1), N·m: τ_b = -K_b ω, saturated at ±`max_brake_torque`, K_b = `brake_gain`.
+/// (section 4.2.1), N·m: τ_b = -K_b ω⁺, saturated at ±`max_brake_torque`, K_b = `brake_gain`,
+/// where ω⁺ is the spin rate the wheel reaches over the horizon h of `lead`.
 ///
 /// The thesis implements the locked wheel "by using a proportional controller to set the
 /// angular velocity of the rear wheels to zero throughout the maneuver". With the default gain
-/// the unloaded wheel's time constant is I_w / K_b = 0.8 ms: a stiff term, within the explicit
-/// stability limit at a 1 ms step but not far from it (forward Euler and the midpoint rule
-/// need dt < 2 I_w / K_b, RK4 dt < 2.78 I_w / K_b, and the tire's slip stiffness adds to K_b at
-/// low speed).
+/// the unloaded wheel's time constant is I_s / K_b = 0.8 ms, a stiff mode: evaluated on ω
+/// itself (h = 0) the law needs dt < 2 I_s / K_b = 1.6 ms in the midpoint rule (2.2 ms in RK4).
+/// So it acts on the end-of-step rate ω⁺ = ω + h (T_o + τ_b) / I_s of the wheel alone (T_o the
+/// other torques of `lead`; the body's reaction through the mass matrix is left out, it is
+/// I_s / J ≈ 2 % of the wheel's), which, solved for τ_b in the linear range, is
+///
+/// τ_b = -K_b (ω + h T_o / I_s) / (1 + h K_b / I_s),
+///
+/// clipped to ±`max_brake_torque` (the clipped linear solution is the solution of the
+/// saturated law, which is monotone). This is the linearly implicit Euler step of the brake
+/// term alone: the mode's rate becomes λ / (1 + hλ), λ = K_b / I_s, within every explicit
+/// scheme's stability limit at any step (midpoint rule at h = dt: the stiff limit's
+/// amplification is 1/2 per step), the locked wheel's equilibrium K_b ω = T_o is unchanged,
+/// and h → 0 gives the continuous law τ_b = -K_b ω.
 #[inline]
-pub fn lock_brake_torque(omega: f64, params: &DriveParams) -> f64 {
-    (-params.brake_gain * omega).clamp(-params.max_brake_torque, params.max_brake_torque)
+pub fn lock_brake_torque(omega: f64, lead: &SpinLead, params: &DriveParams) -> f64 {
+    let k = params.brake_gain;
+    let torque = if lead.horizon > 0.0 {
+        let h_over_i = lead.horizon / lead.inertia;
+        -k * (omega + h_over_i * lead.other_torque) / (1.0 + h_over_i * k)
+    } else {
+        -k * omega
+    };
+    torque.clamp(-params.max_brake_torque, params.max_brake_torque)
 }
 
 /// What the rear axle is asked to do, the vehicle's drive input.
@@ -192,13 +222,15 @@ impl DriveCommand {
 /// Torques `[left, right]` on the rear wheels, N·m, for a drive command.
 ///
 /// `omega_rear` are the rear wheels' spin rates `[left, right]`, rad/s; `vehicle_speed` is the
-/// body's forward velocity, m/s (used by [`DriveCommand::SpeedControl`] only). The motor sees
+/// body's forward velocity, m/s (used by [`DriveCommand::SpeedControl`] only); `lead` what the
+/// brake knows of each wheel (used by [`DriveCommand::LockRear`] only). The motor sees
 /// the differential speed, the mean of the two wheel speeds; its torque is split equally.
 #[inline]
 pub fn rear_wheel_torques(
     command: DriveCommand,
     omega_rear: [f64; 2],
     vehicle_speed: f64,
+    lead: &[SpinLead; 2],
     params: &DriveParams,
 ) -> [f64; 2] {
     let omega_diff = differential_speed(omega_rear[LEFT], omega_rear[RIGHT]);
@@ -211,8 +243,8 @@ pub fn rear_wheel_torques(
             params,
         )),
         DriveCommand::LockRear => [
-            lock_brake_torque(omega_rear[LEFT], params),
-            lock_brake_torque(omega_rear[RIGHT], params),
+            lock_brake_torque(omega_rear[LEFT], &lead[LEFT], params),
+            lock_brake_torque(omega_rear[RIGHT], &lead[RIGHT], params),
         ],
         DriveCommand::Torque(total) => {
             let [lo, hi] = motor_torque_limits(omega_diff, params);
@@ -226,6 +258,13 @@ pub fn rear_wheel_torques(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The continuous-time brake law.
+    const NO_LEAD: [SpinLead; 2] = [SpinLead {
+        other_torque: 0.0,
+        inertia: 0.0,
+        horizon: 0.0,
+    }; 2];
 
     /// Fixed numbers (not the tunable defaults) so that the hand-derived values below hold.
     fn p() -> DriveParams {
@@ -283,7 +322,7 @@ mod tests {
         let p = p();
         let (wl, wr) = (50.0, 70.0);
         assert_eq!(differential_speed(wl, wr), 60.0);
-        let t = rear_wheel_torques(DriveCommand::Throttle(0.8), [wl, wr], 3.0, &p);
+        let t = rear_wheel_torques(DriveCommand::Throttle(0.8), [wl, wr], 3.0, &NO_LEAD, &p);
         let total = motor_torque(0.8, 60.0, &p);
         assert_eq!(t[LEFT], t[RIGHT]);
         assert!((t[LEFT] + t[RIGHT] - total).abs() < 1e-15);
@@ -316,6 +355,7 @@ mod tests {
             DriveCommand::SpeedControl { v_des: 10.0 },
             [90.0, 110.0],
             6.0,
+            &NO_LEAD,
             &p,
         );
         assert!((wheels[LEFT] - 0.2).abs() < 1e-12 && wheels[LEFT] == wheels[RIGHT]);
@@ -324,17 +364,23 @@ mod tests {
     #[test]
     fn lock_brake_opposes_spin_saturates_and_stops_the_wheel() {
         let p = p();
-        assert_eq!(lock_brake_torque(0.0, &p), 0.0);
-        assert!((lock_brake_torque(2.0, &p) + p.brake_gain * 2.0).abs() < 1e-15);
-        assert_eq!(lock_brake_torque(100.0, &p), -p.max_brake_torque);
-        assert_eq!(lock_brake_torque(-100.0, &p), p.max_brake_torque);
-        let t = rear_wheel_torques(DriveCommand::LockRear, [60.0, 1.0], 4.0, &p);
+        assert_eq!(lock_brake_torque(0.0, &NO_LEAD[0], &p), 0.0);
+        assert!((lock_brake_torque(2.0, &NO_LEAD[0], &p) + p.brake_gain * 2.0).abs() < 1e-15);
+        assert_eq!(
+            lock_brake_torque(100.0, &NO_LEAD[0], &p),
+            -p.max_brake_torque
+        );
+        assert_eq!(
+            lock_brake_torque(-100.0, &NO_LEAD[0], &p),
+            p.max_brake_torque
+        );
+        let t = rear_wheel_torques(DriveCommand::LockRear, [60.0, 1.0], 4.0, &NO_LEAD, &p);
         assert_eq!(t, [-p.max_brake_torque, -p.brake_gain]);
         // A free wheel of spin inertia I spun at 65 rad/s (4 m/s): the torque saturates until
         // w = max / K = 4 rad/s, i.e. for (65 - 4) I / max = 12.2 ms, then decays with
         // I / K = 0.8 ms. RK4 at 0.1 ms; after 30 ms the wheel is stopped.
         let inertia = 0.0004;
-        let f = |w: f64| lock_brake_torque(w, &p) / inertia;
+        let f = |w: f64| lock_brake_torque(w, &NO_LEAD[0], &p) / inertia;
         let (mut w, dt) = (65.0, 1e-4);
         for n in 1..=300 {
             let k1 = f(w);
@@ -354,16 +400,19 @@ mod tests {
     fn other_commands_and_validation() {
         let p = p();
         assert_eq!(
-            rear_wheel_torques(DriveCommand::Coast, [10.0, 20.0], 1.0, &p),
+            rear_wheel_torques(DriveCommand::Coast, [10.0, 20.0], 1.0, &NO_LEAD, &p),
             [0.0, 0.0]
         );
         let wt = DriveCommand::WheelTorques {
             left: 0.1,
             right: -0.2,
         };
-        assert_eq!(rear_wheel_torques(wt, [10.0, 20.0], 1.0, &p), [0.1, -0.2]);
+        assert_eq!(
+            rear_wheel_torques(wt, [10.0, 20.0], 1.0, &NO_LEAD, &p),
+            [0.1, -0.2]
+        );
         // Torque demand clipped to the motor at w = 75: [-1.2, 0.6].
-        let t = rear_wheel_torques(DriveCommand::Torque(5.0), [75.0, 75.0], 1.0, &p);
+        let t = rear_wheel_torques(DriveCommand::Torque(5.0), [75.0, 75.0], 1.0, &NO_LEAD, &p);
         assert!((t[LEFT] - 0.3).abs() < 1e-12 && t[LEFT] == t[RIGHT]);
         assert!(DriveCommand::Throttle(0.5).validate().is_ok());
         let err = DriveCommand::Throttle(1.5).validate().unwrap_err();

@@ -371,6 +371,14 @@ impl Default for TerminationConfig {
     }
 }
 
+/// Physics step of the obstacle tasks (bump, ramp, ditch), s. The wheels and the chassis
+/// strike the obstacles' sharp edges, which the fractal ground's default step
+/// ([`crate::vehicle::sim::DEFAULT_DT`]) does not resolve: at 2 ms the chassis striking the
+/// ditch's far edge at 3.2 m/s diverges, at 1 ms the tasks reproduce Table 3.2's outcomes
+/// (`env::tests`). The traverse maneuver, which reports accelerations, uses 0.25 ms
+/// (`maneuvers::traverse::TRAVERSE_DT`).
+pub const OBSTACLE_PHYSICS_DT: f64 = 1.0e-3;
+
 /// Everything that defines an environment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -465,6 +473,7 @@ impl EnvConfig {
                     _ => [1.0, 8.0],
                 };
                 s.obstacle_range = [1.0, 2.5];
+                c.physics_dt = OBSTACLE_PHYSICS_DT;
                 r.time = 0.02;
                 r.progress = 1.0;
                 c.terrain.ground = GroundKind::Flat;
@@ -765,7 +774,12 @@ mod tests {
         for task in TaskKind::ALL {
             let c = EnvConfig::for_task(task);
             c.validate().unwrap();
-            assert_eq!(c.substeps(), 20);
+            let dt = match task {
+                TaskKind::Braking | TaskKind::Turning => crate::vehicle::sim::DEFAULT_DT,
+                _ => OBSTACLE_PHYSICS_DT,
+            };
+            assert_eq!(c.physics_dt, dt);
+            assert_eq!(c.substeps(), (0.02 / dt).round() as usize);
             let back = EnvConfig::from_json(&c.to_json()).unwrap();
             assert_eq!(back, c);
         }
@@ -780,7 +794,10 @@ mod tests {
         let d = EnvConfig::for_task(TaskKind::Braking);
         assert_eq!(c.params.tire.friction, 0.8);
         assert_eq!(c.params.tire.stiffness, d.params.tire.stiffness);
-        assert_eq!(c.substeps(), 40);
+        assert_eq!(
+            c.substeps() as f64,
+            (0.04 / crate::vehicle::sim::DEFAULT_DT).round()
+        );
         assert_eq!(c.rewards, d.rewards);
     }
 

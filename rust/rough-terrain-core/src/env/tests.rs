@@ -563,16 +563,25 @@ fn time_limit_truncates_and_divergence_truncates_with_a_reason() {
     assert!(r.truncated && !r.terminated && r.end == EndReason::TimeLimit);
     assert_eq!(n, 25);
 
-    // A tire 1000x too stiff for a 4 ms step: the integrator blows up within a control step.
+    // A tire 10⁵ times too stiff for a 4 ms step: the integrator blows up within a few control
+    // steps.
     let mut c = flat_far(TaskKind::Bump);
     c.physics_dt = 0.004;
     c.settle_time = 0.0;
-    c.params.tire.stiffness = 6.0e6;
+    c.params.tire.stiffness = 6.0e8;
     let mut env = Env::new(c).unwrap();
     let mut obs = vec![0f32; env.obs_dim()];
     env.reset(Some(0), &ResetOptions::default(), &mut obs)
         .unwrap();
-    let r = env.step([0.5, 0.0], &mut obs).unwrap();
+    let mut steps = 0;
+    let r = loop {
+        let r = env.step([0.5, 0.0], &mut obs).unwrap();
+        steps += 1;
+        if r.terminated || r.truncated {
+            break r;
+        }
+    };
+    eprintln!("diverged after {steps} control steps");
     assert!(
         r.truncated && !r.terminated && r.end == EndReason::Diverged,
         "{r:?}"

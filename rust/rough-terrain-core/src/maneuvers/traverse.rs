@@ -94,7 +94,7 @@ pub struct TraverseConfig {
 /// the lumped model), and the convergence study (`tests/convergence.rs`) shows the filtered
 /// peak acceleration at the bump moving by 3 % between 1 ms and 0.5 ms, 0.6 % between 0.5 and
 /// 0.25 ms, and under 0.1 % between 0.25 and 0.125 ms: 0.25 ms is the step it justifies.
-/// Braking and turning on fractal terrain converge at the default 1 ms.
+/// Braking and turning on fractal terrain converge at the default 2 ms.
 pub const TRAVERSE_DT: f64 = 2.5e-4;
 
 impl Default for TraverseConfig {

@@ -63,7 +63,8 @@
 //! the section: an obstacle's corner, a convex crease between heightfield cells). [`WheelProbe::contact_replayed`] re-evaluates the slices
 //! at a nearby pose against those elements: the face's tangent plane, the edge's ridge. At the
 //! recorded pose it equals the search to rounding; on planes and at corners it stays exact;
-//! on the fractal reference terrain a 3 mm displacement (1 ms at 3 m/s) moves the depth by
+//! on the fractal reference terrain a 3 mm displacement (the midpoint stage of a 2 ms step at
+//! 3 m/s) moves the depth by
 //! 4.9 µm on average and 43 µm at worst, against a static tire deflection of about 1 mm (test
 //! `replay_error_on_fractal_terrain_is_small_and_shrinks_with_the_displacement`). The vehicle
 //! replays only away from obstacles' sharp edges ([`Surface::sharp_features_within`]), where a
@@ -936,7 +937,8 @@ mod tests {
         };
         let (mean_3, worst_3) = err(&mut p, &mut f, 0.003);
         let (mean_15, _) = err(&mut p, &mut f, 0.0015);
-        // 3 mm is a step of 1 ms at 3 m/s; the static tire deflection is about 1 mm.
+        // 3 mm is the midpoint stage of a 2 ms step at 3 m/s; the static tire deflection is
+        // about 1 mm.
         eprintln!("replay error at 3 mm: mean {mean_3:e} worst {worst_3:e}; at 1.5 mm {mean_15:e}");
         assert!(
             mean_3 < 1e-5 && worst_3 < 2e-4,

@@ -25,7 +25,7 @@
 //! Three details keep the states bounded and the ODE well conditioned:
 //! - σ is floored at V_r·τ_min, τ_min = [`TransientParams::min_relaxation_time`]: the states
 //!   never respond faster than τ_min (the exact limit, σ → 0, is an instantaneous response on
-//!   the sliding branch), which keeps the ODE resolvable at dt = 1 ms at any speed and load.
+//!   the sliding branch), which keeps the ODE resolvable at the default 2 ms step at any speed and load.
 //! - The relaxation speed is V_r = max(|Vcx|, |Vsx|/[`KAPPA_CAP`]) for κ′ and max(|Vcx|,
 //!   |Vsy|/[`TAN_ALPHA_CAP`]) for tan α′. It is |Vcx| (the exact MF steady state) for
 //!   |κ| ≤ 1 and |α| ≤ 80°; beyond, the steady state saturates at |κ′| = 1 and |α′| = 80°.
@@ -55,7 +55,7 @@
 //! # Integration
 //! The wheel-spin mode (wheel inertia I on the carcass spring through R) has angular frequency
 //! R·√(c/I) ≈ 105 rad/s for the robot, lightly damped at speed: integrate it with a scheme that
-//! is stable for oscillators (RK2/RK4 or semi-implicit Euler) at dt ≤ 1 ms. Explicit Euler is
+//! is stable for oscillators (RK2/RK4 or semi-implicit Euler) at dt ≤ 2 ms. Explicit Euler is
 //! fine for the translational modes (tested below at dt = 1 ms).
 
 use super::fastmath;
@@ -77,7 +77,7 @@ pub const DAMPING_SLOPE_FLOOR: f64 = 0.2;
 /// Time constant of the slip states' decay while the wheel is off the ground, s.
 ///
 /// **ASSUMPTION** 10 ms: an unloaded carcass springs back within a few of its natural periods
-/// (well under 10 ms); 10 ms keeps the decay resolvable at dt = 1 ms. Forces are zero
+/// (well under 10 ms); 10 ms keeps the decay resolvable at the default 2 ms step. Forces are zero
 /// meanwhile, so only the state at touchdown depends on it.
 pub const TAU_UNLOADED: f64 = 0.01;
 
@@ -88,9 +88,9 @@ pub struct TransientParams {
     /// standing wheel settles without overshoot.
     pub damping_ratio: f64,
     /// Shortest response time of the slip states, s: the relaxation length is floored at
-    /// V_r·τ_min. **ASSUMPTION** 2 ms: twice the 1 ms step, so explicit Euler (stable below
-    /// 2τ_min), the midpoint rule and RK4 resolve it, and short against the 0.1 s stops of a
-    /// braking robot.
+    /// V_r·τ_min. **ASSUMPTION** 2 ms: the default step, so the mode sits at |λ| dt = 1, inside
+    /// the stability limits of explicit Euler (2), the midpoint rule (2) and RK4 (2.78), and
+    /// short against the 0.1 s stops of a braking robot.
     pub min_relaxation_time: f64,
 }
 

@@ -47,7 +47,7 @@
 
 use nalgebra::{Cholesky, Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
-use crate::actuators::drivetrain::{rear_wheel_torques, DriveCommand};
+use crate::actuators::drivetrain::{rear_wheel_torques, DriveCommand, SpinLead};
 use crate::params::GRAVITY;
 use crate::sensors::specific_force_at_point;
 use crate::terrain::Surface;
@@ -59,7 +59,8 @@ use crate::vehicle::wheel::{chassis_contact, steer_geometry, wheel_ground_force,
 
 /// Commands held constant over one integrator step. The controllers behind them (eq. 3.2,
 /// the wheel-lock brake, the servo) are continuous-time laws evaluated at every derivative
-/// evaluation, as in ADAMS, not sampled once per step.
+/// evaluation, as in ADAMS, not sampled once per step; the brake acts on the spin rate at the
+/// end of the step (`actuators::drivetrain::lock_brake_torque`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Inputs {
     /// Rear-axle command.
@@ -102,28 +103,65 @@ fn skew(c: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// Suspension force on the wheel along -ẑ... expressed as the generalised force Q on s (the
-/// compression): negative when the spring pushes the wheel down.
+/// compression): negative when the spring pushes the wheel down. Returns Q and its damping
+/// slope -∂Q/∂ṡ ≥ 0 (damper and stop damping), N·s/m.
 #[inline]
-fn suspension_generalised_force(model: &VehicleModel, i: usize, s: f64, sdot: f64) -> f64 {
+fn suspension_generalised_force(model: &VehicleModel, i: usize, s: f64, sdot: f64) -> (f64, f64) {
     let p = &model.params.suspension;
     let damping = model.effects.suspension_damping;
     // A coil spring seated at both ends cannot pull: the force stops at zero at free length.
     let spring = (p.stiffness * (s + model.spring_preload[i])).max(0.0);
-    let damper = if damping {
-        p.damping_linear * sdot + p.damping_quadratic * sdot * sdot.abs()
+    let (damper, mut slope) = if damping {
+        (
+            p.damping_linear * sdot + p.damping_quadratic * sdot * sdot.abs(),
+            p.damping_linear + 2.0 * p.damping_quadratic * sdot.abs(),
+        )
     } else {
-        0.0
+        (0.0, 0.0)
     };
     let stop_c = if damping { p.stop_damping } else { 0.0 };
     let mut stop = 0.0;
-    if s > p.travel_compression {
-        let over = s - p.travel_compression;
-        stop = (p.stop_stiffness * over + damping_ramp(over) * stop_c * sdot).max(0.0);
+    let over = if s > p.travel_compression {
+        s - p.travel_compression
     } else if s < -p.travel_extension {
-        let over = s + p.travel_extension;
-        stop = (p.stop_stiffness * over + damping_ramp(-over) * stop_c * sdot).min(0.0);
+        s + p.travel_extension
+    } else {
+        0.0
+    };
+    if over != 0.0 {
+        let c = damping_ramp(over.abs()) * stop_c;
+        let push = p.stop_stiffness * over + c * sdot;
+        // The stop only pushes (outwards from its limit); while it does, its damping adds.
+        if push * over > 0.0 {
+            stop = push;
+            slope += c;
+        }
     }
-    -(spring + damper + stop)
+    (-(spring + damper + stop), slope)
+}
+
+/// Mass added to a suspension's travel DOF in the linearly implicit treatment of its stiff
+/// damping, kg: h·(c - m_w / h) where the damping slope c exceeds m_w / h, else 0 (h the
+/// integrator step; 0 for h = 0).
+///
+/// The damper's quadratic term makes the wheel's travel mode stiff at speed: its rate is
+/// λ = c / m_w with c = c₁ + 2 c₂ |ṡ| = 41 + 148 |ṡ| N·s/m on a 0.2 kg wheel, past the midpoint
+/// rule's limit λ dt < 2 for |ṡ| above 1.1 m/s at dt = 2 ms (a wheel leaving the ground on
+/// fractal terrain gets there, and the explicit damper then diverges within a few steps). The
+/// part of c beyond m_w / h is taken at the end of the step, i.e. the travel DOF's mass becomes
+/// m_w + h c_x with c_x = c - m_w / h (the linearly implicit Euler step of that part, with the
+/// full damper force on the right-hand side). The mode's rate becomes (m_w/h + c_x) /
+/// (m_w + h c_x) = 1 / h: never faster than the step resolves, as the tire's slip states are
+/// floored at 2 ms (`tire::transient`). Below that slope, i.e. in ordinary running, nothing
+/// changes. The wheel's reduced mass against the body is a few per cent below m_w, which the
+/// rate's distance from the limit 2 / h covers.
+#[inline]
+fn implicit_travel_mass(wheel_mass: f64, slope: f64, h: f64) -> f64 {
+    if h > 0.0 {
+        (h * slope - wheel_mass).max(0.0)
+    } else {
+        0.0
+    }
 }
 
 /// Evaluates the state derivative `dx` at state `x`. Returns the outputs of the evaluation.
@@ -154,14 +192,6 @@ pub fn derivatives<S: Surface + ?Sized>(
     let is = model.spin_inertia;
     let it = model.transverse_inertia;
     let steer = steer_geometry(model, st[STEER], inputs.steer_command);
-    let [t_rl, t_rr] = rear_wheel_torques(
-        inputs.drive,
-        [st[SPIN_RATE + RL], st[SPIN_RATE + RR]],
-        st[VEL],
-        &model.params.drive,
-    );
-    let wheel_torque = [0.0, 0.0, t_rl, t_rr];
-
     let mut out = Outputs::default();
     let mut f_v = Vector3::zeros();
     let mut f_w = Vector3::zeros();
@@ -171,6 +201,7 @@ pub fn derivatives<S: Surface + ?Sized>(
     let mut m_ww = model.body_inertia;
     let mut f_s = [0.0; WHEELS];
     let mut f_spin = [0.0; WHEELS];
+    let mut travel_mass = [mw; WHEELS];
     let mut axles = [Vector3::zeros(); WHEELS];
     let mut centres = [Vector3::zeros(); WHEELS];
 
@@ -218,10 +249,11 @@ pub fn derivatives<S: Surface + ?Sized>(
         let t_tilde = t_ground - ji * alpha_bias - gyro_torque;
         f_v += f_tilde;
         f_w += c.cross(&f_tilde) + t_tilde;
-        let q_susp = suspension_generalised_force(model, i, s, sdot);
+        let (q_susp, damping_slope) = suspension_generalised_force(model, i, s, sdot);
+        travel_mass[i] = mw + implicit_travel_mass(mw, damping_slope, scratch.dt);
         out.suspension_force[i] = -q_susp;
         f_s[i] = f_tilde.dot(&ez) + q_susp;
-        f_spin[i] = t_tilde.dot(&axle) + wheel_torque[i];
+        f_spin[i] = t_tilde.dot(&axle);
 
         sum_c += c;
         m_ww += ji + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * mw;
@@ -231,6 +263,22 @@ pub fn derivatives<S: Surface + ?Sized>(
         dx.0[SUSP + i] = sdot;
         dx.0[SPIN + i] = spin;
     }
+
+    // Drive or brake torques on the rear wheels; the brake sees the wheels' other torques.
+    let lead = |i: usize| SpinLead {
+        other_torque: f_spin[i],
+        inertia: is,
+        horizon: scratch.dt,
+    };
+    let [t_rl, t_rr] = rear_wheel_torques(
+        inputs.drive,
+        [st[SPIN_RATE + RL], st[SPIN_RATE + RR]],
+        st[VEL],
+        &[lead(RL), lead(RR)],
+        &model.params.drive,
+    );
+    f_spin[RL] += t_rl;
+    f_spin[RR] += t_rr;
 
     // Body: gravity, chassis contact, and its own bias terms.
     let (f_chassis, t_chassis, chassis_peak) = if model.effects.chassis_contact {
@@ -254,14 +302,19 @@ pub fn derivatives<S: Surface + ?Sized>(
     a_block.fixed_view_mut::<3, 3>(3, 3).copy_from(&m_ww);
     let mut rhs = Vector6::new(f_v.x, f_v.y, f_v.z, f_w.x, f_w.y, f_w.z);
 
-    // Schur complement of the eight scalar DOFs: with B_j = d_j u_j (u_s = (ẑ, c_i × ẑ) for a
-    // suspension, d = m_w; u_Ω = (0, â_i) for a spin, d = I_s), B_j B_jᵀ / d_j = d_j u_j u_jᵀ
-    // and B_j f_j / d_j = u_j f_j: no divisions.
+    // Schur complement of the eight scalar DOFs: with B_j = b_j u_j (u_s = (ẑ, c_i × ẑ) for a
+    // suspension, b = m_w; u_Ω = (0, â_i) for a spin, b = I_s) and diagonal mass d_j (b_j,
+    // plus the implicit damping's share on a travel DOF), B_j B_jᵀ / d_j = (b_j² / d_j) u_j u_jᵀ
+    // and B_j f_j / d_j = (b_j / d_j) u_j f_j.
+    let mut travel_ratio = [1.0; WHEELS];
     for i in 0..WHEELS {
         let cz = centres[i].cross(&ez);
         let u_s = Vector6::new(0.0, 0.0, 1.0, cz.x, cz.y, cz.z);
-        a_block -= u_s * (u_s.transpose() * mw);
-        rhs -= u_s * f_s[i];
+        if travel_mass[i] != mw {
+            travel_ratio[i] = mw / travel_mass[i];
+        }
+        a_block -= u_s * (u_s.transpose() * (mw * travel_ratio[i]));
+        rhs -= u_s * (f_s[i] * travel_ratio[i]);
         let a = axles[i];
         let u_o = Vector6::new(0.0, 0.0, 0.0, a.x, a.y, a.z);
         a_block -= u_o * (u_o.transpose() * is);
@@ -272,7 +325,7 @@ pub fn derivatives<S: Surface + ?Sized>(
     let wdot = Vector3::new(body_acc[3], body_acc[4], body_acc[5]);
     for i in 0..WHEELS {
         let cz = centres[i].cross(&ez);
-        dx.0[SUSP_RATE + i] = f_s[i] / mw - vdot.z - cz.dot(&wdot);
+        dx.0[SUSP_RATE + i] = (f_s[i] / mw - vdot.z - cz.dot(&wdot)) * travel_ratio[i];
         dx.0[SPIN_RATE + i] = f_spin[i] / is - axles[i].dot(&wdot);
     }
 

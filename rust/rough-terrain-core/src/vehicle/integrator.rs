@@ -1,34 +1,41 @@
 //! Fixed-step integration of the 15-DOF model and divergence detection.
 //!
 //! The default is the explicit midpoint rule (second order, two derivative evaluations) at
-//! 1 ms; the classical fourth-order Runge-Kutta scheme is the alternative ([`Integrator`]).
+//! 2 ms; the classical fourth-order Runge-Kutta scheme is the alternative ([`Integrator`]).
 //! The model is mildly stiff: its fastest modes are the wheel hop on the tire (√(k_t / m_t) ≈
-//! 175 rad/s, damped by the tire), the bump stops (≈ 320 rad/s) and the wheel-lock brake
-//! (K / I_s = 1250 1/s). At 1 ms they sit inside both schemes' stability regions (on the real
-//! axis the midpoint rule needs |λ| dt < 2, RK4 2.78; the midpoint rule's region misses the
-//! imaginary axis, so an undamped oscillation grows by (ω dt)⁴/8 per step: the model's tire
-//! and suspension damping absorb it, and the energy-conservation test, with damping off, uses
-//! RK4).
+//! 175 rad/s, damped by the tire), the bump stops (≈ 320 rad/s), the tire's slip states
+//! (time constant at least 2 ms, `tire::transient`) and the wheel-lock brake (K / I_s = 1250
+//! 1/s). On the real axis the midpoint rule needs |λ| dt < 2 (RK4 2.78), which the brake would
+//! break at 2 ms (2.5): it acts on the end-of-step spin rate instead
+//! (`actuators::drivetrain::lock_brake_torque`, linearly implicit in its gain), which keeps
+//! its mode stable at any step and leaves the locked wheel's equilibrium as it is. The
+//! midpoint rule's region misses the imaginary axis, so an undamped oscillation grows by
+//! (ω dt)⁴/8 per step: the model's tire and suspension damping absorb it, and the
+//! energy-conservation test, with damping off, uses RK4.
 //!
 //! Why second order: the terrain is a bilinear heightfield and the contact forces have kinks
 //! wherever a slice crosses a cell or a wheel touches down, and past a kink any Runge-Kutta
-//! scheme is low order. The convergence study (`tests/convergence.rs`) shows that halving the
-//! midpoint step from 1 ms changes the stopping distance on fractal ground (D = 2.3, 20
-//! terrains) by at most 0.09 % at 2 m/s and, without the combined-slip weights, 0.10 % at 4 m/s,
-//! as RK4 does (0.07 %, 0.08 %), and
-//! the midpoint rule at 1 ms agrees with RK4 at 0.5 ms within 0.11 % (turn: path error 3e-5 of
-//! eq. 4.1 against RK4 at 1 ms), at half the evaluations.
+//! scheme is low order. The convergence study (`tests/convergence.rs`, 20 terrains of D = 2.3
+//! for these figures) shows that halving the midpoint step from 2 ms changes the stopping
+//! distance by at most 0.16 % at 2 m/s and, without the combined-slip weights, 0.22 % at
+//! 4 m/s (RK4 at 2 ms against the midpoint rule at 1 ms: 0.10 %, 0.11 %); against the midpoint
+//! rule at 0.5 ms the 2 ms stops are within 0.22 % and 0.31 %; the turn's path moves by 3e-4
+//! of eq. 4.1's error between the midpoint rule and RK4. RK4 at 2 ms costs 1.6 times the
+//! midpoint rule per step for a third of its step error, which the studies do not need.
 //! The exception is a spinning stop (4 m/s with the combined-slip weights: the locked rear
 //! axle loses its side grip): its outcome is sensitive to every perturbation and run by run
-//! neither scheme is converged at 1 ms (6 and 5 of 20 terrains move by more than 0.5 %), while
-//! the mean over terrains moves by 0.25 %. Impacts on the sharp-edged validation obstacles
-//! need 0.25 ms (`maneuvers::traverse::TRAVERSE_DT`).
+//! neither scheme is converged (halving 2 ms: 13 of 20 terrains move by more than 0.5 %;
+//! halving 1 ms: 5 of 20), while the mean over 100 terrains moves by 0.22 % (200 terrains:
+//! 0.26 %, standard deviation 1.8 %). The obstacles' sharp edges need finer steps: 0.25 ms
+//! for the traverse maneuver's accelerations (`maneuvers::traverse::TRAVERSE_DT`), 1 ms for
+//! the obstacle environments (`env::config::OBSTACLE_PHYSICS_DT`).
 //!
 //! By default ([`ContactUpdate::PerStep`]) the wheel contacts are searched at the first stage
 //! and replayed at the later ones (`terrain::contact`, "record and replay"), except near an
 //! obstacle's edges; `tests/convergence.rs` shows this moves the stopping distance on flat and
-//! fractal ground by under 0.5 % (flat: 1e-14 relative; fractal D = 2.3 at 2 and 4 m/s: 0.11 %
-//! and 0.11 %) and the turn's path by 1e-4 of eq. 4.1's error.
+//! fractal ground by under 0.5 % (flat: under 1e-15 relative; fractal D = 2.3 at 2 and 4 m/s without
+//! the combined-slip weights: 0.19 % and 0.36 %; the spinning stop's mean over 100 terrains:
+//! 0.13 %) and the turn's path by 2.6e-4 of eq. 4.1's error.
 
 use serde::{Deserialize, Serialize};
 

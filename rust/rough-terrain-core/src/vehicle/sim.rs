@@ -21,7 +21,7 @@ use crate::vehicle::state::{State, POS, QUAT, SPIN_RATE, VEL, WHEELS};
 use crate::vehicle::wheel::{ContactScratch, ContactUpdate};
 
 /// Default integrator step, s (justified by the convergence study in `tests/convergence.rs`).
-pub const DEFAULT_DT: f64 = 1.0e-3;
+pub const DEFAULT_DT: f64 = 2.0e-3;
 
 /// Everything needed to resume a run bit for bit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
