@@ -189,3 +189,32 @@ fn energy_is_conserved_without_damping_and_friction() {
     }
     assert!(worst < 1e-3, "energy drift {worst:.2e} of {e0:.4} J");
 }
+
+#[test]
+fn a_wheel_kicked_at_speed_settles_at_the_default_step() {
+    // A wheel moving at 3 m/s along its travel: the quadratic damper's slope is
+    // 41 + 148 * 3 = 485 N s/m on a 0.2 kg wheel, a rate 4.8 times the 2 ms step's inverse,
+    // where the explicit damper diverges within a few steps. The linearly implicit share of
+    // the damping keeps the mode at the step's rate, and the travel settles.
+    let mut sim = Simulator::new(
+        &RobotParams::default(),
+        Effects::default(),
+        Arc::new(Terrain::flat()),
+        rough_terrain_core::vehicle::sim::DEFAULT_DT,
+    )
+    .unwrap();
+    let mut st = *sim.state();
+    st.0[SUSP_RATE] = 3.0;
+    sim.set_state(st).unwrap();
+    let mut fastest: f64 = 0.0;
+    for _ in 0..250 {
+        sim.step().unwrap();
+        fastest = fastest.max(sim.state().0[SUSP_RATE].abs());
+    }
+    assert!(fastest < 3.0, "{fastest}");
+    assert!(
+        sim.state().0[SUSP_RATE].abs() < 1e-3,
+        "{:?}",
+        sim.state().0[SUSP_RATE]
+    );
+}

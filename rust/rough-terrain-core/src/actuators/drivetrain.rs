@@ -397,6 +397,46 @@ mod tests {
     }
 
     #[test]
+    fn brake_on_the_end_of_step_rate_is_stable_at_the_step_and_keeps_the_lock() {
+        let p = p();
+        let inertia = 0.0004;
+        let lead = |other_torque, horizon| SpinLead {
+            other_torque,
+            inertia,
+            horizon,
+        };
+        // The locked wheel's equilibrium K w = T_o holds at any horizon.
+        for h in [0.0, 1e-3, 2e-3, 5e-3] {
+            let w = 0.3 / p.brake_gain;
+            let t = lock_brake_torque(w, &lead(0.3, h), &p);
+            assert!((t + 0.3).abs() < 1e-12, "{h}: {t}");
+        }
+        // Far from the lock it saturates as the continuous law does.
+        assert_eq!(
+            lock_brake_torque(60.0, &lead(0.3, 2e-3), &p),
+            -p.max_brake_torque
+        );
+        // The midpoint rule at 2 ms on a free wheel: the continuous law's rate K / I = 1250 1/s
+        // is past the limit 2 / dt (amplification 1.625 per step), the end-of-step law
+        // decays (rate K / (I + dt K), amplification 0.54).
+        let dt = 2e-3;
+        let run = |h: f64| {
+            let f = |w: f64| lock_brake_torque(w, &lead(0.0, h), &p) / inertia;
+            let mut w = 1.0_f64;
+            let mut late: f64 = 0.0;
+            for n in 0..50 {
+                w += dt * f(w + 0.5 * dt * f(w));
+                if n >= 40 {
+                    late = late.max(w.abs());
+                }
+            }
+            late
+        };
+        assert!(run(0.0) > 1.0, "{}", run(0.0));
+        assert!(run(dt) < 1e-9, "{}", run(dt));
+    }
+
+    #[test]
     fn other_commands_and_validation() {
         let p = p();
         assert_eq!(
