@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SimError};
 use crate::params::DriveParams;
+use crate::vehicle::integrator::unresolved_slope;
 
 /// Index of the left wheel in `[left, right]` pairs.
 pub const LEFT: usize = 0;
@@ -121,31 +122,30 @@ pub struct SpinLead {
 }
 
 /// Brake torque on one rear wheel that drives its spin rate `omega` (rad/s) to zero
-/// (section 4.2.1), N·m: τ_b = -K_b ω⁺, saturated at ±`max_brake_torque`, K_b = `brake_gain`,
-/// where ω⁺ is the spin rate the wheel reaches over the horizon h of `lead`.
+/// (section 4.2.1), N·m: τ_b = -K_b ω, saturated at ±`max_brake_torque`, K_b = `brake_gain`.
 ///
 /// The thesis implements the locked wheel "by using a proportional controller to set the
 /// angular velocity of the rear wheels to zero throughout the maneuver". With the default gain
-/// the unloaded wheel's time constant is I_s / K_b = 0.8 ms, a stiff mode: evaluated on ω
-/// itself (h = 0) the law needs dt < 2 I_s / K_b = 1.6 ms in the midpoint rule (2.2 ms in RK4).
-/// So it acts on the end-of-step rate ω⁺ = ω + h (T_o + τ_b) / I_s of the wheel alone (T_o the
-/// other torques of `lead`; the body's reaction through the mass matrix is left out, it is
-/// I_s / J ≈ 2 % of the wheel's), which, solved for τ_b in the linear range, is
+/// the unloaded wheel's time constant is I_s / K_b = 0.8 ms, a stiff mode: the explicit law
+/// needs dt < 2 I_s / K_b = 1.6 ms in the midpoint rule. So the part K_x of the gain that the
+/// step h of `lead` cannot resolve (`vehicle::integrator::unresolved_slope`: K_b - I_s / h, for
+/// h > 0.8 ms) acts on the end-of-step rate ω⁺ = ω + h (T_o + τ_b) / I_s of the wheel alone (T_o
+/// the other torques of `lead`; the body's reaction through the mass matrix is left out, it is
+/// I_s / J ≈ 2 % of the wheel's). Solved for τ_b in the linear range,
 ///
-/// τ_b = -K_b (ω + h T_o / I_s) / (1 + h K_b / I_s),
+/// τ_b = -(K_b ω + K_x h T_o / I_s) / (1 + h K_x / I_s),
 ///
 /// clipped to ±`max_brake_torque` (the clipped linear solution is the solution of the
-/// saturated law, which is monotone). This is the linearly implicit Euler step of the brake
-/// term alone: the mode's rate becomes λ / (1 + hλ), λ = K_b / I_s, within every explicit
-/// scheme's stability limit at any step (midpoint rule at h = dt: the stiff limit's
-/// amplification is 1/2 per step), the locked wheel's equilibrium K_b ω = T_o is unchanged,
-/// and h → 0 gives the continuous law τ_b = -K_b ω.
+/// saturated law, which is monotone). The mode's rate is then 1 / h, the locked wheel's
+/// equilibrium K_b ω = T_o is unchanged, and at steps up to I_s / K_b (and h = 0) this is the
+/// continuous law τ_b = -K_b ω.
 #[inline]
 pub fn lock_brake_torque(omega: f64, lead: &SpinLead, params: &DriveParams) -> f64 {
     let k = params.brake_gain;
-    let torque = if lead.horizon > 0.0 {
+    let kx = unresolved_slope(k, lead.inertia, lead.horizon);
+    let torque = if kx > 0.0 {
         let h_over_i = lead.horizon / lead.inertia;
-        -k * (omega + h_over_i * lead.other_torque) / (1.0 + h_over_i * k)
+        -(k * omega + kx * h_over_i * lead.other_torque) / (1.0 + h_over_i * kx)
     } else {
         -k * omega
     };
@@ -417,8 +417,8 @@ mod tests {
             -p.max_brake_torque
         );
         // The midpoint rule at 2 ms on a free wheel: the continuous law's rate K / I = 1250 1/s
-        // is past the limit 2 / dt (amplification 1.625 per step), the end-of-step law
-        // decays (rate K / (I + dt K), amplification 0.54).
+        // is past the limit 2 / dt (amplification 1.625 per step); with the unresolved part
+        // of the gain at the end of the step the rate is 1 / dt (amplification 1/2).
         let dt = 2e-3;
         let run = |h: f64| {
             let f = |w: f64| lock_brake_torque(w, &lead(0.0, h), &p) / inertia;
@@ -434,6 +434,13 @@ mod tests {
         };
         assert!(run(0.0) > 1.0, "{}", run(0.0));
         assert!(run(dt) < 1e-9, "{}", run(dt));
+        // At steps the explicit law resolves (up to I / K = 0.8 ms) nothing changes.
+        for w in [0.5, 2.0, 50.0] {
+            assert_eq!(
+                lock_brake_torque(w, &lead(0.3, 5e-4), &p),
+                lock_brake_torque(w, &NO_LEAD[0], &p)
+            );
+        }
     }
 
     #[test]

@@ -51,6 +51,7 @@ use crate::actuators::drivetrain::{rear_wheel_torques, DriveCommand, SpinLead};
 use crate::params::GRAVITY;
 use crate::sensors::specific_force_at_point;
 use crate::terrain::Surface;
+use crate::vehicle::integrator::unresolved_slope;
 use crate::vehicle::model::{damping_ramp, VehicleModel};
 use crate::vehicle::state::{
     State, NX, OMEGA, POS, QUAT, RL, RR, SPIN, SPIN_RATE, STEER, SUSP, SUSP_RATE, TIRE, VEL, WHEELS,
@@ -140,30 +141,6 @@ fn suspension_generalised_force(model: &VehicleModel, i: usize, s: f64, sdot: f6
     (-(spring + damper + stop), slope)
 }
 
-/// Mass added to a suspension's travel DOF in the linearly implicit treatment of its stiff
-/// damping, kg: h·(c - m_w / h) where the damping slope c exceeds m_w / h, else 0 (h the
-/// integrator step; 0 for h = 0).
-///
-/// The damper's quadratic term makes the wheel's travel mode stiff at speed: its rate is
-/// λ = c / m_w with c = c₁ + 2 c₂ |ṡ| = 41 + 148 |ṡ| N·s/m on a 0.2 kg wheel, past the midpoint
-/// rule's limit λ dt < 2 for |ṡ| above 1.1 m/s at dt = 2 ms (a wheel leaving the ground on
-/// fractal terrain gets there, and the explicit damper then diverges within a few steps). The
-/// part of c beyond m_w / h is taken at the end of the step, i.e. the travel DOF's mass becomes
-/// m_w + h c_x with c_x = c - m_w / h (the linearly implicit Euler step of that part, with the
-/// full damper force on the right-hand side). The mode's rate becomes (m_w/h + c_x) /
-/// (m_w + h c_x) = 1 / h: never faster than the step resolves, as the tire's slip states are
-/// floored at 2 ms (`tire::transient`). Below that slope, i.e. in ordinary running, nothing
-/// changes. The wheel's reduced mass against the body is a few per cent below m_w, which the
-/// rate's distance from the limit 2 / h covers.
-#[inline]
-fn implicit_travel_mass(wheel_mass: f64, slope: f64, h: f64) -> f64 {
-    if h > 0.0 {
-        (h * slope - wheel_mass).max(0.0)
-    } else {
-        0.0
-    }
-}
-
 /// Evaluates the state derivative `dx` at state `x`. Returns the outputs of the evaluation.
 pub fn derivatives<S: Surface + ?Sized>(
     model: &VehicleModel,
@@ -250,7 +227,11 @@ pub fn derivatives<S: Surface + ?Sized>(
         f_v += f_tilde;
         f_w += c.cross(&f_tilde) + t_tilde;
         let (q_susp, damping_slope) = suspension_generalised_force(model, i, s, sdot);
-        travel_mass[i] = mw + implicit_travel_mass(mw, damping_slope, scratch.dt);
+        // The damper's quadratic term makes the travel mode stiff at speed: its rate
+        // (41 + 148 |ṡ|) / m_w passes 1 / dt (2 ms, 0.2 kg wheel) above |ṡ| = 0.4 m/s and the
+        // midpoint rule's limit 2 / dt above 1.1 m/s, which a wheel leaving fractal ground
+        // reaches; the unresolved part is taken at the end of the step.
+        travel_mass[i] = mw + scratch.dt * unresolved_slope(damping_slope, mw, scratch.dt);
         out.suspension_force[i] = -q_susp;
         f_s[i] = f_tilde.dot(&ez) + q_susp;
         f_spin[i] = t_tilde.dot(&axle);
@@ -346,6 +327,9 @@ pub fn derivatives<S: Surface + ?Sized>(
     dx.0[STEER] = steer.servo_rate;
 
     // Accelerometer: specific force at the mount point.
+    if !scratch.report {
+        return out;
+    }
     let a_cg = vdot + w.cross(&v);
     out.specific_force = specific_force_at_point(
         [a_cg.x, a_cg.y, a_cg.z],

@@ -46,6 +46,24 @@ use crate::vehicle::model::VehicleModel;
 use crate::vehicle::state::{State, OMEGA, POS, QUAT, SPIN_RATE, SUSP, TIRE, VEL};
 use crate::vehicle::wheel::{chassis_may_touch, ContactPass, ContactScratch, ContactUpdate};
 
+/// The part of a dissipative slope c (N·s/m or N·m·s/rad, on a DOF of mass or inertia `mass`)
+/// that an explicit step of `h` cannot resolve: c - mass / h where c exceeds mass / h, else 0
+/// (and 0 for h = 0, the continuous-time law).
+///
+/// The stiff dissipative terms (the wheel-lock brake, the suspension damper at speed) take this
+/// part at the end of the step, the linearly implicit Euler step of that part alone: the DOF's
+/// mass becomes mass + h·c_x with the full force on the right-hand side. The mode's rate is
+/// then (mass / h + c_x) / (mass + h c_x) = 1 / h, inside every explicit scheme's stability
+/// limit (midpoint rule: amplification 1/2 per step), and below the threshold nothing changes.
+#[inline]
+pub fn unresolved_slope(slope: f64, mass: f64, h: f64) -> f64 {
+    if h > 0.0 {
+        (slope - mass / h).max(0.0)
+    } else {
+        0.0
+    }
+}
+
 /// Explicit fixed-step scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -99,7 +117,9 @@ pub fn step<S: Surface + ?Sized>(
     } else {
         ContactPass::Search
     };
+    scratch.report = true;
     let out = derivatives(model, terrain, x, inputs, scratch, &mut k1);
+    scratch.report = false;
     if per_step {
         scratch.pass = ContactPass::Replay;
     }
@@ -143,6 +163,7 @@ pub fn step<S: Surface + ?Sized>(
         }
     }
     scratch.pass = ContactPass::Search;
+    scratch.report = true;
     x.normalise_quaternion();
     out
 }

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::actuators::steering::{ackermann_direction_cosines, servo_rate};
 use crate::terrain::contact::{PatchFeatures, WheelProbe};
 use crate::terrain::{Surface, WheelContact};
-use crate::tire::{ContactVelocity, SlipState};
+use crate::tire::{fastmath, ContactVelocity, SlipState};
 use crate::vehicle::model::{damping_ramp, VehicleModel};
 use crate::vehicle::state::{FL, FR, RR, WHEELS};
 
@@ -53,6 +53,9 @@ pub struct ContactScratch {
     pub pass: ContactPass,
     /// Integrator step, s: sets the reach of a recording (a wheel moves |v|·dt in a step).
     pub dt: f64,
+    /// Whether the current evaluation's outputs are reported (the step's first evaluation;
+    /// the later stages skip what only the outputs need).
+    pub report: bool,
     /// Each wheel's recorded elements, and whether they may be replayed.
     features: [PatchFeatures; WHEELS],
     replayable: [bool; WHEELS],
@@ -66,6 +69,7 @@ impl Default for ContactScratch {
             update: ContactUpdate::default(),
             pass: ContactPass::Search,
             dt: 0.0,
+            report: true,
             features: [PatchFeatures::default(); WHEELS],
             replayable: [false; WHEELS],
         }
@@ -109,6 +113,13 @@ impl ContactScratch {
             ContactPass::Replay => self.probe.contact(terrain, centre, axle, radius, width),
         }
     }
+}
+
+/// asin x = atan(x / √(1 - x²)) for |x| ≤ 1, through the fast arctangent (within a few ulp of
+/// libm's; ±1 gives ±π/2).
+#[inline]
+fn asin(x: f64) -> f64 {
+    fastmath::atan(x / (1.0 - x * x).sqrt())
 }
 
 /// Radius of the small sphere each chassis collision point is (so that walls push back
@@ -274,19 +285,27 @@ pub fn wheel_ground_force<S: Surface + ?Sized>(
             vsx: v_patch.dot(&e_long),
             vsy: side * v_patch.dot(&e_lat),
         };
-        let gamma = side * axle.dot(&n).clamp(-1.0, 1.0).asin();
+        let gamma = side * asin(axle.dot(&n).clamp(-1.0, 1.0));
+        // The slip angle the outputs report (an arctangent the later stages need not take).
+        let angle = |tan_alpha: f64| {
+            if scratch.report {
+                fastmath::atan(tan_alpha)
+            } else {
+                0.0
+            }
+        };
         let (f, rate, slip) = if model.effects.transient_slip {
             let (f, rate) = model.tire.transient(&state, fz, gamma, &cv);
             (
                 f,
                 [rate.kappa, rate.tan_alpha],
-                [state.kappa, state.tan_alpha.atan()],
+                [state.kappa, angle(state.tan_alpha)],
             )
         } else {
             // Steady state: the states follow the instantaneous slips.
             let steady = SlipState::steady(&cv);
             let f = model.tire.transient_forces(&steady, fz, gamma, &cv);
-            (f, [0.0; 2], [steady.kappa, steady.tan_alpha.atan()])
+            (f, [0.0; 2], [steady.kappa, angle(steady.tan_alpha)])
         };
         out.deflection_rate = rate;
         let (fy, mz) = (side * f.fy, side * f.mz);
