@@ -45,6 +45,8 @@
 //! ≈ 5e-5 N·m on the body, below the resolution of anything the thesis measures. Rolling
 //! resistance is neglected as in section 2.2.
 
+use std::ops::SubAssign;
+
 use nalgebra::{Cholesky, Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
 use crate::actuators::drivetrain::{rear_wheel_torques, DriveCommand, SpinLead};
@@ -271,36 +273,39 @@ pub fn derivatives<S: Surface + ?Sized>(
     f_v += g_body * model.body_mass + f_chassis - w.cross(&v) * model.body_mass;
     f_w += t_chassis - w.cross(&(model.body_inertia * w));
 
-    // Mass matrix body block.
+    // Schur complement of the eight scalar DOFs: with B_j = b_j u_j (u_s = (ẑ, c_i × ẑ) for a
+    // suspension, b = m_w; u_Ω = (0, â_i) for a spin, b = I_s) and diagonal mass d_j (b_j,
+    // plus the implicit damping's share on a travel DOF), B_j B_jᵀ / d_j = (b_j² / d_j) u_j u_jᵀ
+    // and B_j f_j / d_j = (b_j / d_j) u_j f_j. Only the z row and column of the translational
+    // block and the rotational block change, so they are accumulated as such.
+    let mut travel_ratio = [1.0; WHEELS];
+    let (mut m_z, mut m_zw) = (0.0, Vector3::zeros());
+    let mut rhs_z = f_v.z;
+    for i in 0..WHEELS {
+        let cz = centres[i].cross(&ez);
+        if travel_mass[i] != mw {
+            travel_ratio[i] = mw / travel_mass[i];
+        }
+        let (m, f) = (mw * travel_ratio[i], f_s[i] * travel_ratio[i]);
+        let a = axles[i];
+        m_z += m;
+        m_zw += cz * m;
+        m_ww -= cz * (cz.transpose() * m) + a * (a.transpose() * is);
+        rhs_z -= f;
+        f_w -= cz * f + a * f_spin[i];
+    }
+    let mut m_vw = -skew(&sum_c) * mw;
+    m_vw.row_mut(2).sub_assign(&m_zw.transpose());
     a_block
         .fixed_view_mut::<3, 3>(0, 0)
         .copy_from(&(Matrix3::identity() * m_total));
-    let m_vw = -skew(&sum_c) * mw;
+    a_block[(2, 2)] -= m_z;
     a_block.fixed_view_mut::<3, 3>(0, 3).copy_from(&m_vw);
     a_block
         .fixed_view_mut::<3, 3>(3, 0)
         .copy_from(&m_vw.transpose());
     a_block.fixed_view_mut::<3, 3>(3, 3).copy_from(&m_ww);
-    let mut rhs = Vector6::new(f_v.x, f_v.y, f_v.z, f_w.x, f_w.y, f_w.z);
-
-    // Schur complement of the eight scalar DOFs: with B_j = b_j u_j (u_s = (ẑ, c_i × ẑ) for a
-    // suspension, b = m_w; u_Ω = (0, â_i) for a spin, b = I_s) and diagonal mass d_j (b_j,
-    // plus the implicit damping's share on a travel DOF), B_j B_jᵀ / d_j = (b_j² / d_j) u_j u_jᵀ
-    // and B_j f_j / d_j = (b_j / d_j) u_j f_j.
-    let mut travel_ratio = [1.0; WHEELS];
-    for i in 0..WHEELS {
-        let cz = centres[i].cross(&ez);
-        let u_s = Vector6::new(0.0, 0.0, 1.0, cz.x, cz.y, cz.z);
-        if travel_mass[i] != mw {
-            travel_ratio[i] = mw / travel_mass[i];
-        }
-        a_block -= u_s * (u_s.transpose() * (mw * travel_ratio[i]));
-        rhs -= u_s * (f_s[i] * travel_ratio[i]);
-        let a = axles[i];
-        let u_o = Vector6::new(0.0, 0.0, 0.0, a.x, a.y, a.z);
-        a_block -= u_o * (u_o.transpose() * is);
-        rhs -= u_o * f_spin[i];
-    }
+    let rhs = Vector6::new(f_v.x, f_v.y, rhs_z, f_w.x, f_w.y, f_w.z);
     let body_acc = Cholesky::new_unchecked(a_block).solve(&rhs);
     let vdot = Vector3::new(body_acc[0], body_acc[1], body_acc[2]);
     let wdot = Vector3::new(body_acc[3], body_acc[4], body_acc[5]);
