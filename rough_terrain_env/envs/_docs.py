@@ -15,8 +15,9 @@ ACTION_SPACE = """
     then reverses). With ``drive="lock_brake"``: u >= 0 is throttle, u < 0 locks the rear
     wheels (the wheel-lock brake of thesis section 4.2.1).
 
-    An action is held for one control period (20 ms at the default 50 Hz; the 1 ms physics
-    substeps are hidden). Values outside [-1, 1] are clipped; NaN, infinite or wrongly shaped
+    An action is held for one control period (20 ms at the default 50 Hz; the physics
+    substeps, 2 ms for braking and turning and 1 ms for the sharp-edged obstacles, are
+    hidden). Values outside [-1, 1] are clipped; NaN, infinite or wrongly shaped
     actions raise ``ValueError``.
 """
 

@@ -1,7 +1,7 @@
 //! Whole-simulator benchmarks: one integrator step of the reference workload (`throughput`:
-//! eq. 3.2 speed control at 3 m/s with a steering sweep on MPD terrain of D = 2.3, 1 ms step)
-//! with the default midpoint scheme and with RK4, and one complete emergency-braking run on
-//! that terrain.
+//! eq. 3.2 speed control at 3 m/s with a steering sweep on MPD terrain of D = 2.3, the default
+//! 2 ms step) with the default midpoint scheme and with RK4, and one complete emergency-braking
+//! run on that terrain.
 
 use std::hint::black_box;
 
@@ -16,8 +16,8 @@ fn step(c: &mut Criterion) {
     let mut g = c.benchmark_group("simulator");
     g.throughput(Throughput::Elements(1));
     for (name, integrator) in [
-        ("midpoint_step_1ms_fractal_d23", Integrator::Midpoint),
-        ("rk4_step_1ms_fractal_d23", Integrator::RungeKutta4),
+        ("midpoint_step_2ms_fractal_d23", Integrator::Midpoint),
+        ("rk4_step_2ms_fractal_d23", Integrator::RungeKutta4),
     ] {
         let mut sim = reference_simulator(terrain.clone()).unwrap();
         sim.set_integrator(integrator);

@@ -139,7 +139,7 @@ fn halving_the_step_changes_the_metrics_by_under_half_a_percent() {
     );
 
     // Rough ground, run by run: at 2 m/s, and at 4 m/s without the combined-slip weights. (On
-    // 20 terrains the largest change is 0.16 % at 2 m/s and 0.22 % at 4 m/s.)
+    // 20 terrains the largest change is 0.17 % at 2 m/s and 0.21 % at 4 m/s.)
     for (speed, effects) in [
         (2.0, Effects::default()),
         (2.0, no_combined_slip()),
@@ -155,8 +155,8 @@ fn halving_the_step_changes_the_metrics_by_under_half_a_percent() {
     }
     // At 4 m/s with the combined-slip weights the locked rear axle loses its side grip and the
     // robot spins, and the outcome of a spin is sensitive to everything, the step included: run
-    // by run, halving the step moves the stop by up to 9.7 % (13 of 20 terrains over 0.5 %;
-    // from 1 ms to 0.5 ms: 3.5 %, 5 of 20; RK4 is no better). The studies use the
+    // by run, halving the step moves the stop by up to 9.6 % (13 of 20 terrains over 0.5 %;
+    // from 1 ms to 0.5 ms: 3.4 %, 5 of 20; RK4 is no better). The studies use the
     // distribution, whose mean over the 100 terrains moves by less than 0.5 %.
     let (a, b) = (
         mean_spinning_stop(DEFAULT_DT, ContactUpdate::PerStep),

@@ -17,15 +17,15 @@
 //! wherever a slice crosses a cell or a wheel touches down, and past a kink any Runge-Kutta
 //! scheme is low order. The convergence study (`tests/convergence.rs`, 20 terrains of D = 2.3
 //! for these figures) shows that halving the midpoint step from 2 ms changes the stopping
-//! distance by at most 0.16 % at 2 m/s and, without the combined-slip weights, 0.22 % at
-//! 4 m/s (RK4 at 2 ms against the midpoint rule at 1 ms: 0.10 %, 0.11 %); against the midpoint
-//! rule at 0.5 ms the 2 ms stops are within 0.22 % and 0.31 %; the turn's path moves by 3e-4
+//! distance by at most 0.17 % at 2 m/s and, without the combined-slip weights, 0.21 % at
+//! 4 m/s (RK4 at 2 ms against the midpoint rule at 1 ms: 0.12 %, 0.12 %); against the midpoint
+//! rule at 0.5 ms the 2 ms stops are within 0.23 % and 0.31 %; the turn's path moves by 3e-4
 //! of eq. 4.1's error between the midpoint rule and RK4. RK4 at 2 ms costs 1.6 times the
 //! midpoint rule per step for a third of its step error, which the studies do not need.
 //! The exception is a spinning stop (4 m/s with the combined-slip weights: the locked rear
 //! axle loses its side grip): its outcome is sensitive to every perturbation and run by run
 //! neither scheme is converged (halving 2 ms: 13 of 20 terrains move by more than 0.5 %;
-//! halving 1 ms: 5 of 20), while the mean over 100 terrains moves by 0.22 % (200 terrains:
+//! halving 1 ms: 5 of 20), while the mean over 100 terrains moves by 0.21 % (200 terrains:
 //! 0.26 %, standard deviation 1.8 %). The obstacles' sharp edges need finer steps: 0.25 ms
 //! for the traverse maneuver's accelerations (`maneuvers::traverse::TRAVERSE_DT`), 1 ms for
 //! the obstacle environments (`env::config::OBSTACLE_PHYSICS_DT`).
@@ -34,8 +34,8 @@
 //! and replayed at the later ones (`terrain::contact`, "record and replay"), except near an
 //! obstacle's edges; `tests/convergence.rs` shows this moves the stopping distance on flat and
 //! fractal ground by under 0.5 % (flat: under 1e-15 relative; fractal D = 2.3 at 2 and 4 m/s without
-//! the combined-slip weights: 0.19 % and 0.36 %; the spinning stop's mean over 100 terrains:
-//! 0.13 %) and the turn's path by 2.6e-4 of eq. 4.1's error.
+//! the combined-slip weights: 0.18 % and 0.36 %; the spinning stop's mean over 100 terrains:
+//! 0.13 %) and the turn's path by 2.7e-4 of eq. 4.1's error.
 
 use serde::{Deserialize, Serialize};
 
