@@ -371,12 +371,13 @@ impl Default for TerminationConfig {
     }
 }
 
-/// Physics step of the obstacle tasks (bump, ramp, ditch), s. The wheels and the chassis
-/// strike the obstacles' sharp edges, which the fractal ground's default step
-/// ([`crate::vehicle::sim::DEFAULT_DT`]) does not resolve: at 2 ms the chassis striking the
-/// ditch's far edge at 3.2 m/s diverges, at 1 ms the tasks reproduce Table 3.2's outcomes
-/// (`env::tests`). The traverse maneuver, which reports accelerations, uses 0.25 ms
-/// (`maneuvers::traverse::TRAVERSE_DT`).
+/// Physics step of the obstacle tasks (bump, ramp, ditch), s. The wheels strike the
+/// obstacles' sharp edges, which the fractal ground's default step
+/// ([`crate::vehicle::sim::DEFAULT_DT`]) resolves less well: the filtered peak acceleration at
+/// the validation bump (2.9 m/s), which the impact reward term reads, is 53.2 m/s² at 2 ms,
+/// 55.6 at 1 ms and 59.8 at the converged 0.25 ms of the traverse maneuver
+/// (`maneuvers::traverse::TRAVERSE_DT`). At 1 ms the tasks reproduce Table 3.2's outcomes
+/// (`env::tests`) at a quarter of the 0.25 ms step's cost.
 pub const OBSTACLE_PHYSICS_DT: f64 = 1.0e-3;
 
 /// Everything that defines an environment.

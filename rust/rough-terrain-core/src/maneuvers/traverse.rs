@@ -91,9 +91,10 @@ pub struct TraverseConfig {
 }
 
 /// Integrator step of the obstacle runs, s. The wheels strike sharp edges (rigid corners, in
-/// the lumped model), and the convergence study (`tests/convergence.rs`) shows the filtered
-/// peak acceleration at the bump moving by 3 % between 1 ms and 0.5 ms, 0.6 % between 0.5 and
-/// 0.25 ms, and under 0.1 % between 0.25 and 0.125 ms: 0.25 ms is the step it justifies.
+/// the lumped model): the filtered peak acceleration at the bump (2.9 m/s) is 53.2 m/s² at
+/// 2 ms, 55.6 at 1 ms, 59.1 at 0.5 ms, 59.8 at 0.25 ms and 59.7 at 0.125 ms (the convergence
+/// study, `tests/convergence.rs`, checks the last halving: 0.11 %), so 0.25 ms is the step it
+/// justifies.
 /// Braking and turning on fractal terrain converge at the default 2 ms.
 pub const TRAVERSE_DT: f64 = 2.5e-4;
 
