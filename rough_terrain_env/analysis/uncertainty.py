@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
-from scipy import stats  # type: ignore[import-untyped]
 
 from rough_terrain_env import _core
 from rough_terrain_env.analysis.batch import FactorInfo, ManeuverModel, evaluate, factor_table
@@ -84,6 +83,10 @@ def fit_interval(values: np.ndarray, kind: Fit,
     The beta lives on [0, 1] (loc 0, scale 1): the path error is a non-negative error per metre
     travelled, far below 1 for any path that resembles the nominal one.
     """
+    # scipy.stats takes about half a second to import; only the fits need it (the predict
+    # command, which samples inputs through this module, does not).
+    from scipy import stats  # type: ignore[import-untyped]
+
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
     if len(v) < 3 or np.ptp(v) == 0:

@@ -55,7 +55,7 @@ def _print(result: dict[str, Any]) -> None:
 
 def _predict(args: argparse.Namespace) -> int:
     from rough_terrain_env import maneuvers
-    from rough_terrain_env.analysis import figures, predict
+    from rough_terrain_env.analysis import predict
 
     if args.samples < 1:
         raise ValueError(f"--samples must be >= 1, got {args.samples}")
@@ -75,6 +75,8 @@ def _predict(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, result)
     if args.figure:
+        from rough_terrain_env.analysis import figures  # matplotlib only when asked
+
         figures.prediction_figure(pred, args.figure)
     if args.json != "-":
         _print(result)

@@ -66,7 +66,7 @@ def _print(result: dict[str, Any]) -> None:
 
 
 def _sobol(args: argparse.Namespace) -> int:
-    from rough_terrain_env.analysis import figures, sobol
+    from rough_terrain_env.analysis import sobol
 
     if args.model in ("closed-form", "stiff") and args.maneuver != "braking":
         raise ValueError(f"--model {args.model} exists for --maneuver braking only")
@@ -86,6 +86,8 @@ def _sobol(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, result)
     if args.figure:
+        from rough_terrain_env.analysis import figures  # matplotlib only when asked
+
         figures.sobol_figure(r, args.figure, "4.7" if args.maneuver == "braking" else "4.8")
     if args.json != "-":
         _print(result)

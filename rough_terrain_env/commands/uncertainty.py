@@ -45,7 +45,7 @@ def _print(result: dict[str, Any]) -> None:
 
 
 def _uncertainty(args: argparse.Namespace) -> int:
-    from rough_terrain_env.analysis import figures, uncertainty
+    from rough_terrain_env.analysis import uncertainty
 
     if args.n < 3:
         raise ValueError(f"--n must be >= 3, got {args.n}")
@@ -58,6 +58,8 @@ def _uncertainty(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, result)
     if args.figure_dir:
+        from rough_terrain_env.analysis import figures  # matplotlib only when asked
+
         out = Path(args.figure_dir)
         braking = args.maneuver == "braking"
         figures.uncertainty_distributions_figure(

@@ -71,13 +71,15 @@ def _closed_form(args: argparse.Namespace) -> int:
 
 
 def _traverse(args: argparse.Namespace) -> int:
-    from rough_terrain_env.analysis import figures, validation
+    from rough_terrain_env.analysis import validation
 
     study = validation.obstacle_study(args.obstacle, unique_trials=args.unique_trials)
     summary = study.to_dict()
     if args.json:
         write_json(args.json, summary)
     if args.figure_dir:
+        from rough_terrain_env.analysis import figures  # matplotlib only when asked
+
         figures.obstacle_figures(study, args.figure_dir)
         if args.obstacle == "ramp":
             figures.ramp_sequence_figure(study, f"{args.figure_dir}/fig_3_13_ramp_sequence.png")
