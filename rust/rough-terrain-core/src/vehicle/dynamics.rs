@@ -194,10 +194,11 @@ pub fn derivatives<S: Surface + ?Sized>(
         let vi = v + w.cross(&c) + ez * sdot;
         let wi = w + ez * steer_rate + axle * spin;
         // Wheel inertia tensor in body axes: I_t on the transverse plane, I_s along the axle.
-        let ji = Matrix3::identity() * it + axle * axle.transpose() * (is - it);
+        // J_i v = I_t v + (I_s - I_t)(â·v) â, without forming the tensor.
+        let ji = |u: &Vector3<f64>| u * it + axle * ((is - it) * axle.dot(u));
         let a_bias = w.cross(&(ez * sdot)) + w.cross(&vi);
         let alpha_bias = w.cross(&wi) + ez.cross(&axle) * (spin * steer_rate);
-        let gyro_torque = wi.cross(&(ji * wi));
+        let gyro_torque = wi.cross(&ji(&wi));
 
         // Ground force on the wheel, in body axes, and its moment about the wheel centre.
         let centre_world = pos + rmat * c;
@@ -225,7 +226,7 @@ pub fn derivatives<S: Surface + ?Sized>(
         let t_ground = rmat.transpose() * ground.moment;
 
         let f_tilde = f_ground + g_body * mw - a_bias * mw;
-        let t_tilde = t_ground - ji * alpha_bias - gyro_torque;
+        let t_tilde = t_ground - ji(&alpha_bias) - gyro_torque;
         f_v += f_tilde;
         f_w += c.cross(&f_tilde) + t_tilde;
         let (q_susp, damping_slope) = suspension_generalised_force(model, i, s, sdot);
@@ -239,7 +240,9 @@ pub fn derivatives<S: Surface + ?Sized>(
         f_spin[i] = t_tilde.dot(&axle);
 
         sum_c += c;
-        m_ww += ji + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * mw;
+        m_ww += axle * axle.transpose() * (is - it)
+            + Matrix3::identity() * (it + c.norm_squared() * mw)
+            - c * c.transpose() * mw;
         axles[i] = axle;
         centres[i] = c;
 
