@@ -76,13 +76,19 @@ pub fn reference_simulator(terrain: Arc<Terrain>) -> Result<Simulator<Terrain>> 
     Ok(sim)
 }
 
-/// Step `k` of the reference workload: back to the start line every 1500 steps (so any step
-/// count stays on the fractal ground), a slow steering sweep, one integrator step.
+/// Simulated time of one lap of the reference workload, s: 4.5 m at 3 m/s, within the 8 m
+/// terrain that starts 1 m behind the start line.
+const LAP_TIME: f64 = 1.5;
+
+/// Step `k` of the reference workload: back to the start line every [`LAP_TIME`] of simulated
+/// time (so any step count stays on the fractal ground), a slow steering sweep (0.15 rad at
+/// 2 rad/s), one integrator step.
 pub fn reference_step(sim: &mut Simulator<Terrain>, k: u64) -> Result<()> {
-    if k % 1500 == 0 && k > 0 {
+    let lap = (LAP_TIME / sim.dt()).round() as u64;
+    if k % lap == 0 && k > 0 {
         sim.place(0.0, 0.0, 0.0, 3.0)?;
     }
-    sim.set_steer(0.15 * (k as f64 * 2e-3).sin())?;
+    sim.set_steer(0.15 * (2.0 * (k % lap) as f64 * sim.dt()).sin())?;
     sim.step()?;
     Ok(())
 }
