@@ -20,8 +20,9 @@
 //! distance by at most 0.17 % at 2 m/s and, without the combined-slip weights, 0.21 % at
 //! 4 m/s (RK4 at 2 ms against the midpoint rule at 1 ms: 0.12 %, 0.12 %); against the midpoint
 //! rule at 0.5 ms the 2 ms stops are within 0.23 % and 0.31 %; the turn's path moves by 3e-4
-//! of eq. 4.1's error between the midpoint rule and RK4. RK4 at 2 ms costs 1.6 times the
-//! midpoint rule per step for a third of its step error, which the studies do not need.
+//! of eq. 4.1's error between the midpoint rule and RK4. RK4 at 2 ms costs 1.5 times the
+//! midpoint rule per step and its stops differ from the 0.5 ms midpoint runs by about two
+//! thirds as much (0.15-0.21 % against 0.22-0.31 %): not worth it for the studies.
 //! The exception is a spinning stop (4 m/s with the combined-slip weights: the locked rear
 //! axle loses its side grip): its outcome is sensitive to every perturbation and run by run
 //! neither scheme is converged (halving 2 ms: 13 of 20 terrains move by more than 0.5 %;
