@@ -24,6 +24,8 @@
 //!   two parts, exact for |x| ≤ [`REDUCTION_LIMIT`]), then [`sin_cos_pi`] of the remainder and a
 //!   quarter-turn rotation; `f64::sin_cos` beyond the limit and for ∞, NaN. Measured absolute
 //!   error on a dense grid of [−8, 8]: at most 3.4·10⁻¹⁶ (test `sin_cos_matches_std`).
+//! - [`asin`], for the wheels' camber: atan(x / √(1 − x²)); absolute error at most 2.2·10⁻¹⁶
+//!   for |x| ≤ 0.5 (test `asin_matches_std`).
 //!
 //! NaN propagates; atan(±∞) = ±π/2; atan(−0) = −0.
 
@@ -175,6 +177,15 @@ pub fn tan(x: f64) -> f64 {
     s / c
 }
 
+/// Arcsine for |x| ≤ 1: atan(x / √(1 − x²)) through [`atan`] (x = ±1 gives ±π/2; NaN beyond),
+/// for the wheels' camber. Measured against `f64::asin` (test `asin_matches_std`, a dense grid
+/// of [−1, 1] and the 1000 ulps next to ±1): absolute error at most 2.2·10⁻¹⁶ for |x| ≤ 0.5
+/// (camber up to 30°), 8·10⁻¹⁵ next to ±1, where 1 − x² cancels.
+#[inline]
+pub fn asin(x: f64) -> f64 {
+    atan(x / (1.0 - x * x).sqrt())
+}
+
 /// [`atan`] of each lane, in lockstep (the compiler vectorises it).
 #[inline(always)]
 pub fn atan_lanes<const N: usize>(x: [f64; N]) -> [f64; N] {
@@ -215,6 +226,33 @@ mod tests {
     /// Relative error of `f` against `reference` (absolute below `floor`).
     fn rel(f: f64, reference: f64, floor: f64) -> f64 {
         (f - reference).abs() / reference.abs().max(floor)
+    }
+
+    #[test]
+    fn asin_matches_std() {
+        // Dense grid of [-1, 1] plus the ulps next to the ends, where √(1 - x²) loses digits.
+        let (mut inner, mut worst): (f64, f64) = (0.0, 0.0);
+        let mut check = |x: f64| {
+            let e = (asin(x) - x.asin()).abs();
+            worst = worst.max(e);
+            if x.abs() <= 0.5 {
+                inner = inner.max(e);
+            }
+        };
+        for i in -1_000_000..=1_000_000 {
+            check(i as f64 * 1e-6);
+        }
+        let mut x = 1.0f64;
+        for _ in 0..1000 {
+            check(x);
+            check(-x);
+            x = f64::from_bits(x.to_bits() - 1);
+        }
+        eprintln!("asin: largest absolute error {inner:e} for |x| <= 0.5, {worst:e} overall");
+        assert!(inner < 3e-16 && worst < 1e-14, "{inner:e} {worst:e}");
+        assert_eq!(asin(1.0), std::f64::consts::FRAC_PI_2);
+        assert_eq!(asin(-1.0), -std::f64::consts::FRAC_PI_2);
+        assert!(asin(1.5).is_nan());
     }
 
     #[test]

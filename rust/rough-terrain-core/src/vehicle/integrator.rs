@@ -36,7 +36,7 @@
 //! obstacle's edges; `tests/convergence.rs` shows this moves the stopping distance on flat and
 //! fractal ground by under 0.5 % (flat: under 1e-15 relative; fractal D = 2.3 at 2 and 4 m/s without
 //! the combined-slip weights: 0.18 % and 0.36 %; the spinning stop's mean over 100 terrains:
-//! 0.13 %) and the turn's path by 2.7e-4 of eq. 4.1's error.
+//! 0.13 %) and the turn's path by 2.6e-4 of eq. 4.1's error.
 
 use serde::{Deserialize, Serialize};
 
@@ -118,7 +118,6 @@ pub fn step<S: Surface + ?Sized>(
     } else {
         ContactPass::Search
     };
-    scratch.report = true;
     let out = derivatives(model, terrain, x, inputs, scratch, &mut k1);
     scratch.report = false;
     if per_step {
@@ -163,6 +162,7 @@ pub fn step<S: Surface + ?Sized>(
             }
         }
     }
+    // Outside a step every evaluation reports (`ContactScratch::report`).
     scratch.pass = ContactPass::Search;
     scratch.report = true;
     x.normalise_quaternion();

@@ -115,13 +115,6 @@ impl ContactScratch {
     }
 }
 
-/// asin x = atan(x / √(1 - x²)) for |x| ≤ 1, through the fast arctangent (within a few ulp of
-/// libm's; ±1 gives ±π/2).
-#[inline]
-fn asin(x: f64) -> f64 {
-    fastmath::atan(x / (1.0 - x * x).sqrt())
-}
-
 /// Radius of the small sphere each chassis collision point is (so that walls push back
 /// horizontally), m.
 const POINT_RADIUS: f64 = 0.005;
@@ -285,7 +278,7 @@ pub fn wheel_ground_force<S: Surface + ?Sized>(
             vsx: v_patch.dot(&e_long),
             vsy: side * v_patch.dot(&e_lat),
         };
-        let gamma = side * asin(axle.dot(&n).clamp(-1.0, 1.0));
+        let gamma = side * fastmath::asin(axle.dot(&n).clamp(-1.0, 1.0));
         // The slip angle the outputs report (an arctangent the later stages need not take).
         let angle = |tan_alpha: f64| {
             if scratch.report {
