@@ -182,7 +182,8 @@ def braking(
 
     Extra keyword arguments go to ``BrakingConfig`` (``settle_time``, ``stop_speed``,
     ``max_time``, ``dt``, ``record_every``, ``start``, ``heading``, ``integrator``:
-    ``"midpoint"``, the default, or ``"runge_kutta4"``; ``contact_update``: ``"per_step"``,
+    ``"adams_bashforth2"``, the default, ``"midpoint"`` or ``"runge_kutta4"``;
+    ``contact_update``: ``"per_step"``,
     the default, or ``"every_evaluation"``). The stop is the end of the forward motion.
     """
     text = case("braking", {"speed": speed, **config}, params=params, overrides=overrides,

@@ -1,7 +1,8 @@
 //! Whole-simulator benchmarks: one integrator step of the reference workload (`throughput`:
 //! eq. 3.2 speed control at 3 m/s with a steering sweep on MPD terrain of D = 2.3, the default
-//! 2 ms step) with the default midpoint scheme and with RK4, and one complete emergency-braking
-//! run on that terrain.
+//! 2 ms step) with the default scheme (Adams-Bashforth 2 while the wheels roll, which they do
+//! throughout), the midpoint rule and RK4, and one complete emergency-braking run on that
+//! terrain.
 
 use std::hint::black_box;
 
@@ -16,6 +17,7 @@ fn step(c: &mut Criterion) {
     let mut g = c.benchmark_group("simulator");
     g.throughput(Throughput::Elements(1));
     for (name, integrator) in [
+        ("default_step_2ms_fractal_d23", Integrator::default()),
         ("midpoint_step_2ms_fractal_d23", Integrator::Midpoint),
         ("rk4_step_2ms_fractal_d23", Integrator::RungeKutta4),
     ] {

@@ -1,6 +1,7 @@
 //! Convergence study of the integrator step: halving the step must change the stopping
-//! distance (default midpoint scheme at 2 ms) and the bump's peak acceleration (the obstacle
-//! runs' 0.25 ms step, `TRAVERSE_DT`) by less than 0.5 %.
+//! distance (the default scheme, Adams-Bashforth 2 while the wheels roll, at 2 ms; and the
+//! midpoint rule at 2 ms) and the bump's peak acceleration (the traverse maneuver's midpoint
+//! rule at its 0.25 ms step, `TRAVERSE_DT`) by less than 0.5 %.
 //!
 //! The peak acceleration is read through the accelerometer's 100 Hz filter and 200 Hz sampling
 //! (noise, saturation and quantisation off), so both steps are compared at the same instants
@@ -108,13 +109,18 @@ fn mean_spinning_stop(dt: f64, update: ContactUpdate) -> f64 {
     stops.iter().sum::<f64>() / stops.len() as f64
 }
 
-/// Stopping distances at the default step and half of it on the terrains of seeds 1-8.
-fn halving_on_rough_ground(speed: f64, effects: Effects) -> Vec<(f64, f64)> {
+/// Stopping distances with `integrator` at the default step and half of it on the terrains of
+/// seeds 1-8.
+fn halving_on_rough_ground(
+    speed: f64,
+    effects: Effects,
+    integrator: Integrator,
+) -> Vec<(f64, f64)> {
     (1..=8u64)
         .into_par_iter()
         .map(|seed| {
             let t = rough_terrain_seeded(seed);
-            let run = |dt| stopping_distance(t.clone(), speed, dt, Integrator::Midpoint, effects);
+            let run = |dt| stopping_distance(t.clone(), speed, dt, integrator, effects);
             (run(DEFAULT_DT), run(DEFAULT_DT / 2.0))
         })
         .collect()
@@ -128,7 +134,7 @@ fn halving_the_step_changes_the_metrics_by_under_half_a_percent() {
             flat.clone(),
             4.0,
             dt,
-            Integrator::Midpoint,
+            Integrator::default(),
             Effects::default(),
         )
     };
@@ -138,26 +144,31 @@ fn halving_the_step_changes_the_metrics_by_under_half_a_percent() {
         "flat stopping distance {a} vs {b}"
     );
 
-    // Rough ground, run by run: at 2 m/s, and at 4 m/s without the combined-slip weights. (On
-    // 20 terrains the largest change is 0.17 % at 2 m/s and 0.21 % at 4 m/s.)
-    for (speed, effects) in [
-        (2.0, Effects::default()),
-        (2.0, no_combined_slip()),
-        (4.0, no_combined_slip()),
-    ] {
-        for (seed, (a, b)) in (1..).zip(halving_on_rough_ground(speed, effects)) {
-            assert!(
-                (a / b - 1.0).abs() < 0.005,
-                "{speed} m/s, combined slip {}, terrain {seed}: {a} vs {b}",
-                effects.combined_slip
-            );
+    // Rough ground, run by run: at 2 m/s, and at 4 m/s without the combined-slip weights, for
+    // the default scheme and the midpoint rule. (On 20 terrains the largest change is
+    // 0.086 % / 0.076 % / 0.062 % for the default, 0.17 % / 0.21 % at 2 / 4 m/s for the
+    // midpoint rule.)
+    for integrator in [Integrator::default(), Integrator::Midpoint] {
+        for (speed, effects) in [
+            (2.0, Effects::default()),
+            (2.0, no_combined_slip()),
+            (4.0, no_combined_slip()),
+        ] {
+            for (seed, (a, b)) in (1..).zip(halving_on_rough_ground(speed, effects, integrator)) {
+                assert!(
+                    (a / b - 1.0).abs() < 0.005,
+                    "{integrator:?}, {speed} m/s, combined slip {}, terrain {seed}: {a} vs {b}",
+                    effects.combined_slip
+                );
+            }
         }
     }
     // At 4 m/s with the combined-slip weights the locked rear axle loses its side grip and the
     // robot spins, and the outcome of a spin is sensitive to everything, the step included: run
-    // by run, halving the step moves the stop by up to 9.6 % (13 of 20 terrains over 0.5 %;
-    // from 1 ms to 0.5 ms: 3.4 %, 5 of 20; RK4 is no better). The studies use the
-    // distribution, whose mean over the 100 terrains moves by less than 0.5 %.
+    // by run, halving the default's step moves the stop by up to 6.4 % (12 of 20 terrains over
+    // 0.5 %; from 1 ms to 0.5 ms: 0.95 %, 1 of 20; the midpoint rule and RK4 are no better).
+    // The studies use the distribution, whose mean over the 100 terrains moves by less than
+    // 0.5 %.
     let (a, b) = (
         mean_spinning_stop(DEFAULT_DT, ContactUpdate::PerStep),
         mean_spinning_stop(DEFAULT_DT / 2.0, ContactUpdate::PerStep),
@@ -171,20 +182,29 @@ fn halving_the_step_changes_the_metrics_by_under_half_a_percent() {
 }
 
 #[test]
-fn the_midpoint_rule_agrees_with_rk4() {
-    // Where the runs converge (no spin), the second-order default and the fourth-order scheme
-    // give the same stops at the default step, and the same turn.
+fn the_second_order_schemes_agree_with_rk4() {
+    // Where the runs converge (no spin), the second-order schemes (the default and the midpoint
+    // rule) and the fourth-order one give the same stops at the default step, and the same
+    // turn. The midpoint rule is within 0.2 % of RK4; the default
+    // within 0.5 % (0.36 % on 20 terrains): its stiff terms (the brake, the damper's excess,
+    // the slip states' floor) act over its two-step horizon, 4 ms against RK4's 2 ms.
     for speed in [2.0, 4.0] {
         for seed in [1, 2, 3] {
             let t = rough_terrain_seeded(seed);
             let run = |integrator| {
                 stopping_distance(t.clone(), speed, DEFAULT_DT, integrator, no_combined_slip())
             };
-            let (a, b) = (run(Integrator::Midpoint), run(Integrator::RungeKutta4));
-            assert!(
-                (a / b - 1.0).abs() < 0.002,
-                "{speed} m/s, terrain {seed}: {a} vs {b}"
-            );
+            let rk4 = run(Integrator::RungeKutta4);
+            for (integrator, tol) in [
+                (Integrator::default(), 0.005),
+                (Integrator::Midpoint, 0.002),
+            ] {
+                let a = run(integrator);
+                assert!(
+                    (a / rk4 - 1.0).abs() < tol,
+                    "{integrator:?}, {speed} m/s, terrain {seed}: {a} vs {rk4}"
+                );
+            }
         }
     }
     let turn = |integrator| {
@@ -193,10 +213,13 @@ fn the_midpoint_rule_agrees_with_rk4() {
             ..TurningConfig::default()
         })
     };
-    let (a, b) = (turn(Integrator::Midpoint), turn(Integrator::RungeKutta4));
-    let e = path_error(&a.path_x, &a.path_y, &b.path_x, &b.path_y).unwrap();
-    eprintln!("turn on rough ground: midpoint against RK4, path error {e}");
-    assert!(e < 0.005, "{e}");
+    let rk4 = turn(Integrator::RungeKutta4);
+    for integrator in [Integrator::default(), Integrator::Midpoint] {
+        let a = turn(integrator);
+        let e = path_error(&a.path_x, &a.path_y, &rk4.path_x, &rk4.path_y).unwrap();
+        eprintln!("turn on rough ground: {integrator:?} against RK4, path error {e}");
+        assert!(e < 0.005, "{e}");
+    }
 }
 
 #[test]

@@ -60,6 +60,8 @@ fn snapshot_restore_reproduces_the_uninterrupted_run() {
     let mut straight = rough_sim(3);
     drive(&mut straight, 700);
     let snap: Snapshot = straight.snapshot();
+    // Rolling, the default scheme keeps the previous step's derivative: the snapshot holds it.
+    assert!(snap.history.is_some());
     let text = serde_json::to_string(&snap).unwrap();
     let tail = drive(&mut straight, 800);
 
@@ -68,6 +70,18 @@ fn snapshot_restore_reproduces_the_uninterrupted_run() {
         .restore(&serde_json::from_str(&text).unwrap())
         .unwrap();
     assert_eq!(drive(&mut resumed, 800), tail);
+
+    // A snapshot without it (written before the field existed) restores, and the scheme
+    // starts again with a midpoint step: the run goes on within 1 mm of the original.
+    let mut old: serde_json::Value = serde_json::from_str(&text).unwrap();
+    old.as_object_mut().unwrap().remove("history");
+    let mut restarted = rough_sim(3);
+    restarted
+        .restore(&serde_json::from_value(old).unwrap())
+        .unwrap();
+    let x_end = |sim: &Simulator<Terrain>| sim.state().0[0];
+    drive(&mut restarted, 800);
+    assert!((x_end(&restarted) - x_end(&straight)).abs() < 1e-3);
 }
 
 fn cases() -> Vec<Case> {

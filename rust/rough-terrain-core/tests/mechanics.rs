@@ -121,7 +121,7 @@ fn free_fall_of_the_system_cg_is_a_parabola() {
     sim.set_state(st).unwrap();
     sim.set_drive(DriveCommand::Coast).unwrap();
     // A property of the equations of motion, so checked with the fourth-order scheme, whose
-    // error is far below the bound (the default midpoint scheme is off by 1.2e-6 m at 1 s).
+    // error is far below the bound (the midpoint rule, which the default scheme takes in free fall, is off by 1.2e-6 m at 1 s).
     sim.set_integrator(Integrator::RungeKutta4);
     let c0 = system_cg(&sim);
     let mut samples = Vec::new();
@@ -156,9 +156,9 @@ fn energy_is_conserved_without_damping_and_friction() {
     // The tire contact switches on and off at every wheel hop (undamped, the wheels bounce
     // for the whole run), and each switch is a kink in the force where RK4 loses order; at the
     // obstacle runs' 0.25 ms step the drift over 10 s is well inside the bound. A property of
-    // the equations of motion, so checked with the fourth-order scheme: the default midpoint
-    // scheme, whose stability region leaves out the imaginary axis, pumps 1.8e-3 of energy
-    // into these undamped oscillations over the 10 s (any damping of the model absorbs it).
+    // the equations of motion, so checked with the fourth-order scheme: the midpoint rule,
+    // whose stability region leaves out the imaginary axis, pumps 1.8e-3 of energy into these
+    // undamped oscillations over the 10 s (any damping of the model absorbs it).
     let mut sim = Simulator::new(
         &RobotParams::default(),
         effects,
@@ -217,4 +217,41 @@ fn a_wheel_kicked_at_speed_settles_at_the_default_step() {
         "{:?}",
         sim.state().0[SUSP_RATE]
     );
+}
+
+#[test]
+fn the_default_scheme_takes_midpoint_steps_at_rest_and_its_own_while_rolling() {
+    let sim = |integrator: Integrator, speed: f64| {
+        let mut s = Simulator::new(
+            &RobotParams::default(),
+            Effects::default(),
+            Arc::new(Terrain::flat()),
+            rough_terrain_core::vehicle::sim::DEFAULT_DT,
+        )
+        .unwrap();
+        s.set_integrator(integrator);
+        s.place(0.0, 0.0, 0.0, speed).unwrap();
+        s.set_drive(DriveCommand::SpeedControl { v_des: speed })
+            .unwrap();
+        for _ in 0..200 {
+            s.step().unwrap();
+        }
+        s
+    };
+    let bits = |s: &Simulator<Terrain>| s.state().0.map(f64::to_bits);
+    // At rest the tire's low-speed terms are on: midpoint steps, the same bits as the rule.
+    let (a, b) = (
+        sim(Integrator::default(), 0.0),
+        sim(Integrator::Midpoint, 0.0),
+    );
+    assert_eq!(bits(&a), bits(&b));
+    assert!(a.snapshot().history.is_none());
+    // Rolling at 3 m/s: Adams-Bashforth 2's one-evaluation steps, the same motion to 1e-6 m.
+    let (a, b) = (
+        sim(Integrator::default(), 3.0),
+        sim(Integrator::Midpoint, 3.0),
+    );
+    assert!(a.snapshot().history.is_some());
+    assert_ne!(bits(&a), bits(&b));
+    assert!((a.state().0[POS] - b.state().0[POS]).abs() < 1e-6);
 }

@@ -17,7 +17,7 @@ use crate::error::{
 };
 use crate::params::{ObstacleParams, RobotParams};
 use crate::params::{STUDY_TERRAIN_AMPLITUDE, STUDY_TERRAIN_ITERATIONS, STUDY_TERRAIN_SIZE};
-use crate::vehicle::Effects;
+use crate::vehicle::{Effects, Integrator};
 
 /// The tasks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -390,6 +390,10 @@ pub struct EnvConfig {
     pub control_hz: f64,
     /// Physics step, s; `1 / (control_hz · physics_dt)` must be an integer (the substeps).
     pub physics_dt: f64,
+    /// Integration scheme of the physics: the default on fractal ground, the midpoint rule for
+    /// the obstacle tasks (see [`OBSTACLE_PHYSICS_DT`]).
+    #[serde(default)]
+    pub integrator: Integrator,
     /// Episode time limit after the hand-over (truncation), s.
     pub time_limit: f64,
     /// Straight run under the eq. 3.2 speed controller before the agent takes over, s.
@@ -429,6 +433,7 @@ impl EnvConfig {
             task,
             control_hz: 50.0,
             physics_dt: crate::vehicle::sim::DEFAULT_DT,
+            integrator: Integrator::default(),
             time_limit: 5.0,
             settle_time: 0.1,
             drive: DriveMapping::Throttle,
@@ -475,6 +480,7 @@ impl EnvConfig {
                 };
                 s.obstacle_range = [1.0, 2.5];
                 c.physics_dt = OBSTACLE_PHYSICS_DT;
+                c.integrator = Integrator::Midpoint;
                 r.time = 0.02;
                 r.progress = 1.0;
                 c.terrain.ground = GroundKind::Flat;

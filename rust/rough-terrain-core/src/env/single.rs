@@ -395,6 +395,7 @@ impl Env {
         let obstacle_x = [obstacle.x_start(), obstacle.x_end()];
         terrain.push_obstacle(obstacle);
         let mut sim = Simulator::new(params, c.effects, Arc::new(terrain), c.physics_dt)?;
+        sim.set_integrator(c.integrator);
         sim.place(0.0, 0.0, 0.0, sample.speed)?;
         sim.set_drive(DriveCommand::SpeedControl {
             v_des: sample.speed,

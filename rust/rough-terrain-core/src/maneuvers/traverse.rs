@@ -82,7 +82,9 @@ pub struct TraverseConfig {
     pub seed: u64,
     /// Integrator step, s. Default [`TRAVERSE_DT`].
     pub dt: f64,
-    /// Integration scheme (`tests/convergence.rs` justifies the default at `dt`).
+    /// Integration scheme: the midpoint rule (`tests/convergence.rs` justifies it at `dt`; the
+    /// default scheme's two-step form carries a derivative across the impact's kink, and the
+    /// bump's peak moves by 0.55 % on halving its step against 0.11 %).
     pub integrator: Integrator,
     /// How often the wheel contacts are searched within a step.
     pub contact_update: ContactUpdate,
@@ -113,7 +115,7 @@ impl Default for TraverseConfig {
             sensor_quantisation: true,
             seed: 0,
             dt: TRAVERSE_DT,
-            integrator: Integrator::default(),
+            integrator: Integrator::Midpoint,
             contact_update: ContactUpdate::default(),
             record_every: 0,
         }

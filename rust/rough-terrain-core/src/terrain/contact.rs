@@ -56,8 +56,9 @@
 //!
 //! # Within one integrator step: record and replay
 //!
-//! The exact search is most of the cost of a derivative evaluation, and a step makes two (the
-//! midpoint rule) or four (RK4) of them while a wheel moves a few millimetres.
+//! The exact search is most of the cost of a derivative evaluation, and a midpoint or RK4 step
+//! makes two or four of them while a wheel moves a few millimetres (the default scheme's
+//! Adams-Bashforth steps make one, and search).
 //! [`WheelProbe::contact_recorded`] searches and keeps, per slice, the element it found
 //! within r + margin: a face (the foot of a perpendicular on a piece) or an edge (a kink of
 //! the section: an obstacle's corner, a convex crease between heightfield cells). [`WheelProbe::contact_replayed`] re-evaluates the slices

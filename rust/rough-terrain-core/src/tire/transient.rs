@@ -90,7 +90,9 @@ pub struct TransientParams {
     /// Shortest response time of the slip states, s: the relaxation length is floored at
     /// V_r·τ_min. **ASSUMPTION** 2 ms: the default step, so the mode sits at |λ| dt = 1, inside
     /// the stability limits of explicit Euler (2), the midpoint rule (2) and RK4 (2.78), and
-    /// short against the 0.1 s stops of a braking robot.
+    /// short against the 0.1 s stops of a braking robot. The vehicle floors it further at its
+    /// integrator's horizon ([`MagicFormula::transient_resolved`]): 4 ms under the default
+    /// Adams-Bashforth 2 at 2 ms, whose limit is 1.
     pub min_relaxation_time: f64,
 }
 
@@ -213,7 +215,8 @@ impl MagicFormula {
         gamma: f64,
         vel: &ContactVelocity,
     ) -> SlipState {
-        self.transient_parts(state, fz, gamma, vel, Parts::Rate).2
+        self.transient_parts(state, fz, gamma, vel, Parts::Rate, 0.0)
+            .2
     }
 
     /// The slips the MF is evaluated at: the states plus the low-speed damping (module docs).
@@ -224,7 +227,8 @@ impl MagicFormula {
         gamma: f64,
         vel: &ContactVelocity,
     ) -> SlipState {
-        self.transient_parts(state, fz, gamma, vel, Parts::Slip).1
+        self.transient_parts(state, fz, gamma, vel, Parts::Slip, 0.0)
+            .1
     }
 
     /// Forces and moment from the slip states at load `fz`, camber `gamma` and contact
@@ -237,7 +241,8 @@ impl MagicFormula {
         gamma: f64,
         vel: &ContactVelocity,
     ) -> TireForces {
-        self.transient_parts(state, fz, gamma, vel, Parts::Forces).0
+        self.transient_parts(state, fz, gamma, vel, Parts::Forces, 0.0)
+            .0
     }
 
     /// Forces and slip-state rate together (what the vehicle needs per wheel per substep):
@@ -249,7 +254,22 @@ impl MagicFormula {
         gamma: f64,
         vel: &ContactVelocity,
     ) -> (TireForces, SlipState) {
-        let (f, _, r) = self.transient_parts(state, fz, gamma, vel, Parts::All);
+        self.transient_resolved(state, fz, gamma, vel, 0.0)
+    }
+
+    /// [`MagicFormula::transient`] for an integrator whose stiff terms take effect over
+    /// `horizon` (s, [`crate::vehicle::Integrator::horizon`]): the slip states respond no faster
+    /// than that either, τ = max(τ_min, horizon), so that their mode stays inside the scheme's
+    /// stability region whatever the step.
+    pub fn transient_resolved(
+        &self,
+        state: &SlipState,
+        fz: f64,
+        gamma: f64,
+        vel: &ContactVelocity,
+        horizon: f64,
+    ) -> (TireForces, SlipState) {
+        let (f, _, r) = self.transient_parts(state, fz, gamma, vel, Parts::All, horizon);
         (f, r)
     }
 
@@ -276,6 +296,7 @@ impl MagicFormula {
         gamma: f64,
         vel: &ContactVelocity,
         parts: Parts,
+        horizon: f64,
     ) -> (TireForces, SlipState, SlipState) {
         if fz.is_nan() || fz <= 0.0 {
             let rate = SlipState {
@@ -306,7 +327,7 @@ impl MagicFormula {
         let rate = |rx: f64, ry: f64| {
             let vrx = vel.vx.abs().max(vel.vsx.abs() / KAPPA_CAP);
             let vry = vel.vx.abs().max(vel.vsy.abs() / TAN_ALPHA_CAP);
-            let tau = self.transient.min_relaxation_time;
+            let tau = self.transient.min_relaxation_time.max(horizon);
             let sk = (sigma.kappa * rx).max(vrx * tau).max(EPSILON);
             let sa = (sigma.alpha * ry).max(vry * tau).max(EPSILON);
             SlipState {

@@ -1,42 +1,59 @@
 //! Fixed-step integration of the 15-DOF model and divergence detection.
 //!
-//! The default is the explicit midpoint rule (second order, two derivative evaluations) at
-//! 2 ms; the classical fourth-order Runge-Kutta scheme is the alternative ([`Integrator`]).
+//! The default ([`Integrator::AdamsBashforth2`]) is the two-step Adams-Bashforth scheme at
+//! 2 ms while every wheel rolls, x_{n+1} = x_n + dt (3/2 f_n - 1/2 f_{n-1}): second order with
+//! one derivative evaluation per step (the previous one is kept, and carried by snapshots),
+//! about 0.68 of the midpoint rule's instructions per step on the reference workload
+//! (`throughput`), since the midpoint rule's second evaluation replays the contacts but
+//! evaluates every tire again. Below a speed, at rest and when a step starts afresh (after a
+//! placement, a new state or a restored snapshot without it), it takes explicit midpoint
+//! steps; the explicit midpoint rule and the classical fourth-order Runge-Kutta scheme are the
+//! alternatives.
+//!
 //! The model is mildly stiff: its fastest modes are the wheel hop on the tire (√(k_t / m_t) ≈
 //! 175 rad/s, damped by the tire), the bump stops (≈ 320 rad/s), the tire's slip states
-//! (time constant at least 2 ms, `tire::transient`) and the wheel-lock brake (K / I_s = 1250
-//! 1/s). On the real axis the midpoint rule needs |λ| dt < 2 (RK4 2.78), which the brake would
-//! break at 2 ms (2.5): it acts on the end-of-step spin rate instead
-//! (`actuators::drivetrain::lock_brake_torque`, linearly implicit in its gain), which keeps
-//! its mode stable at any step and leaves the locked wheel's equilibrium as it is. The
-//! midpoint rule's region misses the imaginary axis, so an undamped oscillation grows by
-//! (ω dt)⁴/8 per step: the model's tire and suspension damping absorb it, and the
-//! energy-conservation test, with damping off, uses RK4.
+//! (time constant at least 2 ms, `tire::transient`), the wheel-lock brake (K / I_s = 1250
+//! 1/s) and, at standstill, the tire's low-speed damping (a mode of about -600 1/s on the
+//! body's roll and the wheels' spin). On the real axis the midpoint rule needs |λ| dt < 2
+//! (RK4 2.78, Adams-Bashforth 2 only 1). The brake and the damper's quadratic term act at the
+//! end of the step over the scheme's horizon ([`Integrator::horizon`], [`unresolved_slope`]),
+//! and the slip states' response time is floored at it, which keeps those modes at |λ| dt <= 1/2
+//! under Adams-Bashforth 2 and <= 1 under the one-step schemes; the low-speed damping, the one
+//! left, is why the two-step scheme gives way to midpoint steps below [`AB2_MIN_SPEED`] times
+//! the tire's VXLOW (with it, a robot at rest buzzes under Adams-Bashforth 2 where the
+//! midpoint rule settles). Neither the midpoint rule's region nor Adams-Bashforth 2's covers
+//! the imaginary axis, so an undamped oscillation grows by (ω dt)⁴/8 or about (ω dt)⁴/4 per
+//! step: the tire and suspension damping absorb it, and the energy-conservation test, with
+//! damping off, uses RK4.
 //!
 //! Why second order: the terrain is a bilinear heightfield and the contact forces have kinks
-//! wherever a slice crosses a cell or a wheel touches down, and past a kink any Runge-Kutta
-//! scheme is low order. The convergence study (`tests/convergence.rs`, 20 terrains of D = 2.3
-//! for these figures) shows that halving the midpoint step from 2 ms changes the stopping
-//! distance by at most 0.17 % at 2 m/s and, without the combined-slip weights, 0.21 % at
-//! 4 m/s (RK4 at 2 ms against the midpoint rule at 1 ms: 0.12 %, 0.12 %); against the midpoint
-//! rule at 0.5 ms the 2 ms stops are within 0.23 % and 0.31 %; the turn's path moves by 3e-4
-//! of eq. 4.1's error between the midpoint rule and RK4. RK4 at 2 ms costs 1.5 times the
-//! midpoint rule per step and its stops differ from the 0.5 ms midpoint runs by about two
-//! thirds as much (0.15-0.21 % against 0.22-0.31 %): not worth it for the studies.
-//! The exception is a spinning stop (4 m/s with the combined-slip weights: the locked rear
-//! axle loses its side grip): its outcome is sensitive to every perturbation and run by run
-//! neither scheme is converged (halving 2 ms: 13 of 20 terrains move by more than 0.5 %;
-//! halving 1 ms: 5 of 20), while the mean over 100 terrains moves by 0.21 % (200 terrains:
-//! 0.26 %, standard deviation 1.8 %). The obstacles' sharp edges need finer steps: 0.25 ms
-//! for the traverse maneuver's accelerations (`maneuvers::traverse::TRAVERSE_DT`), 1 ms for
-//! the obstacle environments (`env::config::OBSTACLE_PHYSICS_DT`).
+//! wherever a slice crosses a cell or a wheel touches down, and past a kink any scheme is low
+//! order. The convergence study (`tests/convergence.rs`, 20 terrains of D = 2.3 for these
+//! figures) shows that halving the default's 2 ms step changes the stopping distance by at
+//! most 0.086 % at 2 m/s and, without the combined-slip weights, 0.076 % and 0.062 % at 2 and
+//! 4 m/s; against the midpoint rule at 0.5 ms its 2 ms stops are within 0.21 %, 0.21 % and
+//! 0.14 %, and within 0.36 % of RK4 at 2 ms (its stiff terms act over 4 ms, RK4's over 2 ms);
+//! the turn's path moves by 3.6e-4 of eq. 4.1's error between it and RK4. The midpoint rule
+//! at 2 ms, for comparison: halving moves the stops by up to 0.17 % and 0.21 % (2 and 4 m/s),
+//! the 0.5 ms runs are within 0.23 % and 0.31 %, the turn 3e-4 from RK4; RK4 at 2 ms costs
+//! 1.5 times the midpoint rule per step. The exception is a spinning stop (4 m/s with the
+//! combined-slip weights: the locked rear axle loses its side grip): its outcome is sensitive
+//! to every perturbation and run by run no scheme is converged (the default, halving 2 ms: 12
+//! of 20 terrains move by more than 0.5 %, halving 1 ms: 1 of 20; the midpoint rule 13 and 5
+//! of 20), while the mean over 100 terrains moves by 0.09 % (200 terrains: 0.31 %; the
+//! midpoint rule 0.21 % and 0.26 %). The obstacles' sharp edges need finer steps and a
+//! one-step scheme, whose derivative does not carry across an impact's kink: the midpoint rule
+//! at 0.25 ms for the traverse maneuver's accelerations (`maneuvers::traverse::TRAVERSE_DT`;
+//! the bump's peak moves by 0.11 % on halving it, by 0.55 % under Adams-Bashforth 2) and at
+//! 1 ms for the obstacle environments (`env::config::OBSTACLE_PHYSICS_DT`).
 //!
-//! By default ([`ContactUpdate::PerStep`]) the wheel contacts are searched at the first stage
-//! and replayed at the later ones (`terrain::contact`, "record and replay"), except near an
-//! obstacle's edges; `tests/convergence.rs` shows this moves the stopping distance on flat and
-//! fractal ground by under 0.5 % (flat: under 1e-15 relative; fractal D = 2.3 at 2 and 4 m/s without
-//! the combined-slip weights: 0.18 % and 0.36 %; the spinning stop's mean over 100 terrains:
-//! 0.13 %) and the turn's path by 2.6e-4 of eq. 4.1's error.
+//! By default ([`ContactUpdate::PerStep`]) a midpoint or RK4 step searches the wheel contacts
+//! at its first stage and replays them at the later ones (`terrain::contact`, "record and
+//! replay"), except near an obstacle's edges; `tests/convergence.rs` shows this moves the
+//! midpoint rule's stopping distance on flat and fractal ground by under 0.5 % (flat: under
+//! 1e-15 relative; fractal D = 2.3 at 2 and 4 m/s without the combined-slip weights: 0.18 %
+//! and 0.36 %; the spinning stop's mean over 100 terrains: 0.13 %) and the turn's path by
+//! 2.6e-4 of eq. 4.1's error. Adams-Bashforth 2's own steps search at their one evaluation.
 
 use serde::{Deserialize, Serialize};
 
@@ -52,10 +69,12 @@ use crate::vehicle::wheel::{chassis_may_touch, ContactPass, ContactScratch, Cont
 /// (and 0 for h = 0, the continuous-time law).
 ///
 /// The stiff dissipative terms (the wheel-lock brake, the suspension damper at speed) take this
-/// part at the end of the step, the linearly implicit Euler step of that part alone: the DOF's
-/// mass becomes mass + h·c_x with the full force on the right-hand side. The mode's rate is
-/// then (mass / h + c_x) / (mass + h c_x) = 1 / h, inside every explicit scheme's stability
-/// limit (midpoint rule: amplification 1/2 per step), and below the threshold nothing changes.
+/// part at the end of the step, the linearly implicit Euler step of that part alone, with h
+/// the scheme's horizon ([`Integrator::horizon`]): the DOF's mass becomes mass + h·c_x with
+/// the full force on the right-hand side. The mode's rate is then
+/// (mass / h + c_x) / (mass + h c_x) = 1 / h, inside every scheme's stability limit (the
+/// midpoint rule, h = dt: amplification 1/2 per step; Adams-Bashforth 2, h = 2 dt: roots 0.64
+/// and -0.39), and below the threshold nothing changes.
 #[inline]
 pub fn unresolved_slope(slope: f64, mass: f64, h: f64) -> f64 {
     if h > 0.0 {
@@ -69,15 +88,56 @@ pub fn unresolved_slope(slope: f64, mass: f64, h: f64) -> f64 {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
-    /// Explicit midpoint rule: second order, two derivative evaluations per step.
+    /// Two-step Adams-Bashforth while every wheel rolls forward faster than
+    /// [`AB2_MIN_SPEED`] times the tire's VXLOW (second order, one derivative evaluation per
+    /// step: the previous step's derivative is kept), the midpoint rule otherwise (module docs).
     #[default]
+    AdamsBashforth2,
+    /// Explicit midpoint rule: second order, two derivative evaluations per step.
     Midpoint,
     /// Classical Runge-Kutta: fourth order, four derivative evaluations per step.
     RungeKutta4,
 }
 
+impl Integrator {
+    /// Horizon of the end-of-step terms ([`unresolved_slope`], and the floor of the tire's
+    /// slip-state response time) for a step `dt`, s: a treated mode's rate becomes
+    /// 1 / horizon. One step for the one-step schemes; two for Adams-Bashforth 2, whose
+    /// real-axis stability limit is |λ| dt < 1 (one step would put the mode on it, where the
+    /// scheme's second root is -1 and the mode rings undamped), so that the mode sits at
+    /// |λ| dt = 1/2 (roots 0.64 and -0.39).
+    pub fn horizon(self, dt: f64) -> f64 {
+        match self {
+            Integrator::AdamsBashforth2 => 2.0 * dt,
+            Integrator::Midpoint | Integrator::RungeKutta4 => dt,
+        }
+    }
+}
+
+/// [`Integrator::AdamsBashforth2`] takes its one-evaluation steps while the forward velocity
+/// of every wheel centre exceeds this multiple of the tire's VXLOW (0.42 m/s for the robot),
+/// where the tire's low-speed treatment (module docs of `tire::transient`) is off with a
+/// margin: at standstill its damping is a mode of about -600 1/s on the body's roll and the
+/// wheels' spin, outside the scheme's stability region at 2 ms, and its non-smooth terms make
+/// a robot at rest buzz under the two-step scheme where the midpoint rule settles.
+pub const AB2_MIN_SPEED: f64 = 2.0;
+
+/// Whether every wheel centre moves forward faster than [`AB2_MIN_SPEED`]·VXLOW (body axes;
+/// the steering angle is ignored, which the margin covers).
+fn all_wheels_rolling(model: &VehicleModel, x: &State) -> bool {
+    let v_min = AB2_MIN_SPEED * model.tire.coefficients().vxlow;
+    let (wy, wz) = (x.0[OMEGA + 1], x.0[OMEGA + 2]);
+    model.attach.iter().enumerate().all(|(i, a)| {
+        let cz = a.z + x.0[SUSP + i];
+        x.0[VEL] + wy * cz - wz * a.y > v_min
+    })
+}
+
 /// Advances `x` by one step of `dt` of `scheme` in place; returns the outputs at the step's
-/// start. Commands are held over the step.
+/// start. Commands are held over the step. `history` is Adams-Bashforth 2's derivative at the
+/// previous step's start, kept across steps while the scheme takes its one-evaluation steps:
+/// `None` makes the step a midpoint step, which starts the scheme again.
+#[allow(clippy::too_many_arguments)]
 pub fn step<S: Surface + ?Sized>(
     scheme: Integrator,
     model: &VehicleModel,
@@ -86,6 +146,7 @@ pub fn step<S: Surface + ?Sized>(
     inputs: &Inputs,
     dt: f64,
     scratch: &mut ContactScratch,
+    history: &mut Option<State>,
 ) -> Outputs {
     let mut k1 = State::default();
     let mut k2 = State::default();
@@ -111,8 +172,26 @@ pub fn step<S: Surface + ?Sized>(
     } else {
         0
     };
+    // Adams-Bashforth 2 while every wheel rolls; its steps and the midpoint steps that start
+    // it use its horizon, the midpoint steps below the speed the midpoint rule's.
+    let two_step = scheme == Integrator::AdamsBashforth2 && all_wheels_rolling(model, x);
+    scratch.dt = if two_step {
+        scheme.horizon(dt)
+    } else {
+        Integrator::Midpoint.horizon(dt)
+    };
+    if let (true, Some(prev)) = (two_step, history.as_ref()) {
+        // One evaluation, so nothing to replay: the contacts are searched.
+        scratch.pass = ContactPass::Search;
+        let out = derivatives(model, terrain, x, inputs, scratch, &mut k1);
+        for k in 0..x.0.len() {
+            x.0[k] += dt * (1.5 * k1.0[k] - 0.5 * prev.0[k]);
+        }
+        *history = Some(k1);
+        x.normalise_quaternion();
+        return out;
+    }
     let per_step = scratch.update == ContactUpdate::PerStep;
-    scratch.dt = dt;
     scratch.pass = if per_step {
         ContactPass::Record
     } else {
@@ -131,8 +210,9 @@ pub fn step<S: Surface + ?Sized>(
         scratch,
         &mut k2,
     );
+    *history = two_step.then_some(k1);
     match scheme {
-        Integrator::Midpoint => {
+        Integrator::Midpoint | Integrator::AdamsBashforth2 => {
             for k in 0..x.0.len() {
                 x.0[k] += dt * k2.0[k];
             }

@@ -38,6 +38,10 @@ pub struct Snapshot {
     pub steer_command: f64,
     /// Time of the first chassis strike, if any.
     pub first_strike: Option<f64>,
+    /// The integrator's memory: Adams-Bashforth 2's derivative at the previous step's start
+    /// (absent: the next step is a midpoint step, as after a placement).
+    #[serde(default)]
+    pub history: Option<State>,
 }
 
 /// One robot on one terrain.
@@ -54,6 +58,7 @@ pub struct Simulator<S: Surface + ?Sized> {
     outputs: Outputs,
     first_strike: Option<f64>,
     scratch: ContactScratch,
+    history: Option<State>,
 }
 
 impl<S: Surface + ?Sized> Simulator<S> {
@@ -81,6 +86,7 @@ impl<S: Surface + ?Sized> Simulator<S> {
             outputs: Outputs::default(),
             first_strike: None,
             scratch: ContactScratch::default(),
+            history: None,
         };
         sim.place(0.0, 0.0, 0.0, 0.0)?;
         Ok(sim)
@@ -128,6 +134,7 @@ impl<S: Surface + ?Sized> Simulator<S> {
         self.step = 0;
         self.first_strike = None;
         self.outputs = Outputs::default();
+        self.history = None;
         Ok(())
     }
 
@@ -138,9 +145,11 @@ impl<S: Surface + ?Sized> Simulator<S> {
         Ok(())
     }
 
-    /// Sets the integration scheme (default [`Integrator::Midpoint`]).
+    /// Sets the integration scheme (default [`Integrator::AdamsBashforth2`]); the next step
+    /// starts it afresh.
     pub fn set_integrator(&mut self, integrator: Integrator) {
         self.integrator = integrator;
+        self.history = None;
     }
 
     /// The integration scheme.
@@ -170,6 +179,7 @@ impl<S: Surface + ?Sized> Simulator<S> {
     /// the error names the step and the cause.
     pub fn step(&mut self) -> Result<&Outputs> {
         let mut next = self.state;
+        let mut history = self.history;
         let out = step(
             self.integrator,
             &self.model,
@@ -178,8 +188,10 @@ impl<S: Surface + ?Sized> Simulator<S> {
             &self.inputs,
             self.dt,
             &mut self.scratch,
+            &mut history,
         );
         check_state(&next, self.step + 1, self.time + self.dt)?;
+        self.history = history;
         self.state = next;
         self.outputs = out;
         self.step += 1;
@@ -194,10 +206,11 @@ impl<S: Surface + ?Sized> Simulator<S> {
     pub fn state(&self) -> &State {
         &self.state
     }
-    /// Replaces the continuous state (checked for validity).
+    /// Replaces the continuous state (checked for validity); the integrator starts afresh.
     pub fn set_state(&mut self, state: State) -> Result<()> {
         check_state(&state, self.step, self.time)?;
         self.state = state;
+        self.history = None;
         Ok(())
     }
     /// Outputs of the last step (at its start).
@@ -242,6 +255,7 @@ impl<S: Surface + ?Sized> Simulator<S> {
             drive: self.inputs.drive,
             steer_command: self.inputs.steer_command,
             first_strike: self.first_strike,
+            history: self.history,
         }
     }
 
@@ -257,6 +271,7 @@ impl<S: Surface + ?Sized> Simulator<S> {
             steer_command: snap.steer_command,
         };
         self.first_strike = snap.first_strike;
+        self.history = snap.history;
         Ok(())
     }
 

@@ -288,7 +288,9 @@ pub fn wheel_ground_force<S: Surface + ?Sized>(
             }
         };
         let (f, rate, slip) = if model.effects.transient_slip {
-            let (f, rate) = model.tire.transient(&state, fz, gamma, &cv);
+            let (f, rate) = model
+                .tire
+                .transient_resolved(&state, fz, gamma, &cv, scratch.dt);
             (
                 f,
                 [rate.kappa, rate.tan_alpha],
