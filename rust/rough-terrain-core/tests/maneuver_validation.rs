@@ -100,7 +100,7 @@ fn slow_turn_follows_the_ackermann_radius() {
 fn locked_rear_wheels_spin_the_robot_only_with_the_combined_slip_weights() {
     // Rear lock from 4 m/s on fractal ground (D = 2.5, the study terrain): with the Magic
     // Formula's G_yκ the sliding rear tires hold little side force and the stop turns into a
-    // spin (over seeds 1000-1149, 146 of 150 terrains turned the robot by more than 0.5 rad;
+    // spin (over seeds 1000-1149, 144 of 150 terrains turned the robot by more than 0.5 rad;
     // the README gives the run); with the combined-slip weights off the locked tires keep
     // their lateral grip and the robot stops straight (0 of 150). Three seeds are checked here.
     let yaw_change = |seed: u64, combined_slip: bool| {
