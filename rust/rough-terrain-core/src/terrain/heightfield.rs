@@ -95,9 +95,9 @@ fn block_slopes(nx: usize, ny: usize, z: &[f64], inv_spacing: f64) -> (Vec<f64>,
                 let (z00, z10, z01, z11) = (lo[i], lo[i + 1], hi[i], hi[i + 1]);
                 // ∂z/∂x = ((z10 - z00)(1 - b) + (z11 - z01) b) / h and likewise ∂z/∂y: each
                 // lies between its values on the cell's two edges.
-                let gx = (z10 - z00).abs().max((z11 - z01).abs());
-                let gy = (z01 - z00).abs().max((z11 - z10).abs());
-                *b = b.max(gx * gx + gy * gy);
+                let gx = larger((z10 - z00).abs(), (z11 - z01).abs());
+                let gy = larger((z01 - z00).abs(), (z11 - z10).abs());
+                *b = larger(*b, gx * gx + gy * gy);
             }
         }
     }
@@ -107,13 +107,24 @@ fn block_slopes(nx: usize, ny: usize, z: &[f64], inv_spacing: f64) -> (Vec<f64>,
     (out, bx)
 }
 
+/// The larger of two finite values: a single comparison, where `f64::max` also orders NaN
+/// (the heights are checked finite before the bounds are formed).
+#[inline(always)]
+fn larger(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
 /// The highest corner of every cell of an nx x ny grid.
 fn cell_maxima(nx: usize, ny: usize, z: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; (nx - 1) * (ny - 1)];
     for (j, row) in out.chunks_exact_mut(nx - 1).enumerate() {
         let (lo, hi) = (&z[j * nx..(j + 1) * nx], &z[(j + 1) * nx..(j + 2) * nx]);
         for (i, m) in row.iter_mut().enumerate() {
-            *m = lo[i].max(lo[i + 1]).max(hi[i]).max(hi[i + 1]);
+            *m = larger(larger(lo[i], lo[i + 1]), larger(hi[i], hi[i + 1]));
         }
     }
     out
