@@ -9,18 +9,19 @@ use rough_terrain_core::closed_form::static_equilibrium;
 use rough_terrain_core::params::{RobotParams, GRAVITY};
 use rough_terrain_core::terrain::Terrain;
 use rough_terrain_core::vehicle::dynamics::mechanical_energy;
+use rough_terrain_core::vehicle::sim::DEFAULT_DT;
 use rough_terrain_core::vehicle::state::{
     OMEGA, POS, QUAT, SPIN_RATE, SUSP, SUSP_RATE, VEL, WHEELS,
 };
 use rough_terrain_core::vehicle::wheel::ContactScratch;
 use rough_terrain_core::vehicle::{Effects, Integrator, Simulator, State};
 
-fn flat_sim(effects: Effects) -> Simulator<Terrain> {
+fn flat_sim(effects: Effects, dt: f64) -> Simulator<Terrain> {
     Simulator::new(
         &RobotParams::default(),
         effects,
         Arc::new(Terrain::flat()),
-        1e-3,
+        dt,
     )
     .unwrap()
 }
@@ -45,10 +46,13 @@ fn static_sag_and_pitch_equal_the_closed_form() {
     // tire at rest can keep a shear deflection from how it settled (its transient slip state),
     // and that shear, acting at ground level, shifts the pitch by a history-dependent amount;
     // so the comparison is made with frictionless ground.
-    let mut sim = flat_sim(Effects {
-        tire_friction: false,
-        ..Effects::default()
-    });
+    let mut sim = flat_sim(
+        Effects {
+            tire_friction: false,
+            ..Effects::default()
+        },
+        1e-3,
+    );
     // Start away from equilibrium: 1 cm high, suspensions drooped 8 mm.
     let mut st = *sim.state();
     st.0[POS + 2] += 0.01;
@@ -159,13 +163,7 @@ fn energy_is_conserved_without_damping_and_friction() {
     // the equations of motion, so checked with the fourth-order scheme: the midpoint rule,
     // whose stability region leaves out the imaginary axis, pumps 1.8e-3 of energy into these
     // undamped oscillations over the 10 s (any damping of the model absorbs it).
-    let mut sim = Simulator::new(
-        &RobotParams::default(),
-        effects,
-        Arc::new(Terrain::flat()),
-        2.5e-4,
-    )
-    .unwrap();
+    let mut sim = flat_sim(effects, 2.5e-4);
     let mut st = *sim.state();
     st.0[POS + 2] += 0.02;
     st.0[VEL] = 1.0;
@@ -196,13 +194,7 @@ fn a_wheel_kicked_at_speed_settles_at_the_default_step() {
     // 41 + 148 * 3 = 485 N s/m on a 0.2 kg wheel, a rate 4.8 times the 2 ms step's inverse,
     // where the explicit damper diverges within a few steps. The linearly implicit share of
     // the damping keeps the mode at the step's rate, and the travel settles.
-    let mut sim = Simulator::new(
-        &RobotParams::default(),
-        Effects::default(),
-        Arc::new(Terrain::flat()),
-        rough_terrain_core::vehicle::sim::DEFAULT_DT,
-    )
-    .unwrap();
+    let mut sim = flat_sim(Effects::default(), DEFAULT_DT);
     let mut st = *sim.state();
     st.0[SUSP_RATE] = 3.0;
     sim.set_state(st).unwrap();
@@ -222,13 +214,7 @@ fn a_wheel_kicked_at_speed_settles_at_the_default_step() {
 #[test]
 fn the_default_scheme_takes_midpoint_steps_at_rest_and_its_own_while_rolling() {
     let sim = |integrator: Integrator, speed: f64| {
-        let mut s = Simulator::new(
-            &RobotParams::default(),
-            Effects::default(),
-            Arc::new(Terrain::flat()),
-            rough_terrain_core::vehicle::sim::DEFAULT_DT,
-        )
-        .unwrap();
+        let mut s = flat_sim(Effects::default(), DEFAULT_DT);
         s.set_integrator(integrator);
         s.place(0.0, 0.0, 0.0, speed).unwrap();
         s.set_drive(DriveCommand::SpeedControl { v_des: speed })

@@ -392,7 +392,6 @@ pub struct EnvConfig {
     pub physics_dt: f64,
     /// Integration scheme of the physics: the default on fractal ground, the midpoint rule for
     /// the obstacle tasks (see [`OBSTACLE_PHYSICS_DT`]).
-    #[serde(default)]
     pub integrator: Integrator,
     /// Episode time limit after the hand-over (truncation), s.
     pub time_limit: f64,

@@ -552,14 +552,18 @@ fn time_limit_truncates_and_divergence_truncates_with_a_reason() {
     let mut obs = vec![0f32; env.obs_dim()];
     env.reset(Some(0), &ResetOptions::default(), &mut obs)
         .unwrap();
-    let mut n = 0;
-    let r = loop {
-        let r = env.step([0.4, 0.0], &mut obs).unwrap();
-        n += 1;
-        if r.terminated || r.truncated {
-            break r;
+    // Steps with a constant action until the episode ends: its last result and the count.
+    let run_to_end = |env: &mut Env, action: [f32; 2], obs: &mut [f32]| {
+        let mut n = 0;
+        loop {
+            let r = env.step(action, obs).unwrap();
+            n += 1;
+            if r.terminated || r.truncated {
+                break (r, n);
+            }
         }
     };
+    let (r, n) = run_to_end(&mut env, [0.4, 0.0], &mut obs);
     assert!(r.truncated && !r.terminated && r.end == EndReason::TimeLimit);
     assert_eq!(n, 25);
 
@@ -573,14 +577,7 @@ fn time_limit_truncates_and_divergence_truncates_with_a_reason() {
     let mut obs = vec![0f32; env.obs_dim()];
     env.reset(Some(0), &ResetOptions::default(), &mut obs)
         .unwrap();
-    let mut steps = 0;
-    let r = loop {
-        let r = env.step([0.5, 0.0], &mut obs).unwrap();
-        steps += 1;
-        if r.terminated || r.truncated {
-            break r;
-        }
-    };
+    let (r, steps) = run_to_end(&mut env, [0.5, 0.0], &mut obs);
     eprintln!("diverged after {steps} control steps");
     assert!(
         r.truncated && !r.terminated && r.end == EndReason::Diverged,

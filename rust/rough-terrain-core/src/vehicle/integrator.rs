@@ -173,13 +173,13 @@ pub fn step<S: Surface + ?Sized>(
         0
     };
     // Adams-Bashforth 2 while every wheel rolls; its steps and the midpoint steps that start
-    // it use its horizon, the midpoint steps below the speed the midpoint rule's.
+    // it use its horizon, its midpoint steps below the speed the midpoint rule's.
     let two_step = scheme == Integrator::AdamsBashforth2 && all_wheels_rolling(model, x);
-    scratch.dt = if two_step {
-        scheme.horizon(dt)
-    } else {
-        Integrator::Midpoint.horizon(dt)
+    let this_step = match scheme {
+        Integrator::AdamsBashforth2 if !two_step => Integrator::Midpoint,
+        other => other,
     };
+    scratch.dt = this_step.horizon(dt);
     if let (true, Some(prev)) = (two_step, history.as_ref()) {
         // One evaluation, so nothing to replay: the contacts are searched.
         scratch.pass = ContactPass::Search;
