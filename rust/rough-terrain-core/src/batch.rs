@@ -4,7 +4,8 @@
 //! maneuver. [`run_batch`] runs a slice of cases with rayon and returns the results in input
 //! order. Each case is a pure function of its own fields (terrain seeds included), so the
 //! results are bit-identical to running the cases one by one, whatever the thread count or
-//! the batch size.
+//! the batch size. A worker builds each case's fractal terrain in the arrays of its previous
+//! case's ([`GridStorage`]): the same heights, without fresh memory for every case.
 
 use std::sync::Arc;
 
@@ -18,7 +19,9 @@ use crate::maneuvers::{
     TraverseResult, TurningConfig, TurningResult,
 };
 use crate::params::{ObstacleParams, RobotParams};
-use crate::terrain::{midpoint_displacement, spectral_surface, Heightfield, Terrain};
+use crate::terrain::{
+    midpoint_displacement_in, spectral_surface, GridStorage, Heightfield, Terrain,
+};
 use crate::vehicle::Effects;
 
 /// A terrain, described so that a worker can build it (deterministically) itself.
@@ -72,6 +75,11 @@ pub enum TerrainSpec {
 impl TerrainSpec {
     /// Builds the terrain.
     pub fn build(&self) -> Result<Terrain> {
+        self.build_in(GridStorage::default())
+    }
+
+    /// [`TerrainSpec::build`], a fractal heightfield in `storage`'s arrays.
+    fn build_in(&self, storage: GridStorage) -> Result<Terrain> {
         let shift = |hf: Heightfield, origin: [f64; 2]| -> Result<Terrain> {
             Ok(Terrain::on_heightfield(hf.with_origin(origin)?))
         };
@@ -85,7 +93,14 @@ impl TerrainSpec {
                 seed,
                 origin,
             } => shift(
-                midpoint_displacement(*iterations, *fractal_dimension, *size, *amplitude, *seed)?,
+                midpoint_displacement_in(
+                    storage,
+                    *iterations,
+                    *fractal_dimension,
+                    *size,
+                    *amplitude,
+                    *seed,
+                )?,
                 *origin,
             ),
             TerrainSpec::Spectral {
@@ -148,25 +163,40 @@ pub enum CaseResult {
 
 /// Runs one case.
 pub fn run_case(case: &Case) -> Result<CaseResult> {
-    let terrain = Arc::new(case.terrain.build()?);
-    Ok(match &case.maneuver {
-        ManeuverSpec::Braking(c) => {
-            CaseResult::Braking(braking(&case.params, case.effects, terrain, c)?)
-        }
-        ManeuverSpec::Turning(c) => {
-            CaseResult::Turning(turning(&case.params, case.effects, terrain, c)?)
-        }
+    run_case_in(case, &mut GridStorage::default())
+}
+
+/// [`run_case`] with the terrain built in `storage`'s arrays, which then hold the terrain's
+/// own for the next case.
+fn run_case_in(case: &Case, storage: &mut GridStorage) -> Result<CaseResult> {
+    let terrain = Arc::new(case.terrain.build_in(std::mem::take(storage))?);
+    let t = terrain.clone();
+    let result = match &case.maneuver {
+        ManeuverSpec::Braking(c) => CaseResult::Braking(braking(&case.params, case.effects, t, c)?),
+        ManeuverSpec::Turning(c) => CaseResult::Turning(turning(&case.params, case.effects, t, c)?),
         ManeuverSpec::Traverse(c) => {
-            CaseResult::Traverse(traverse(&case.params, case.effects, terrain, c)?)
+            CaseResult::Traverse(traverse(&case.params, case.effects, t, c)?)
         }
-    })
+    };
+    // The maneuver's simulator is gone, so the terrain is ours alone again.
+    if let Ok(terrain) = Arc::try_unwrap(terrain) {
+        *storage = terrain.into_storage();
+    }
+    Ok(result)
 }
 
 /// Runs every case, in parallel over `threads` workers (None: all cores), and returns the
 /// results in input order. A failing case (bad input, divergence) gives its own error and
 /// does not affect the others.
 pub fn run_batch(cases: &[Case], threads: Option<usize>) -> Result<Vec<Result<CaseResult>>> {
-    let run = || cases.par_iter().map(run_case).collect::<Vec<_>>();
+    let run = || {
+        cases
+            .par_iter()
+            .map_init(GridStorage::default, |storage, case| {
+                run_case_in(case, storage)
+            })
+            .collect::<Vec<_>>()
+    };
     match threads {
         None => Ok(run()),
         Some(0) => Err(SimError::invalid("threads", 0, "must be >= 1")),

@@ -41,6 +41,7 @@ use serde_json::Value;
 
 use crate::error::{Result, SimError};
 use crate::params::RobotParams;
+use crate::terrain::midpoint::unit_uniform;
 
 /// Number of factors in Table 4.1.
 pub const NUM_FACTORS: usize = 11;
@@ -393,12 +394,6 @@ pub enum Distribution {
         /// Full width as a fraction of the nominal, in (0, 2).
         range: f64,
     },
-}
-
-/// Uniform draw in [0, 1) from the top 53 bits of one 64-bit word.
-#[inline]
-pub(crate) fn unit_uniform<R: Rng + ?Sized>(rng: &mut R) -> f64 {
-    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
 /// A standard normal draw by the Box-Muller transform from two 53-bit uniform words (the

@@ -33,9 +33,7 @@ use serde::Serialize;
 
 use super::config::{DriveMapping, EnvConfig, GroundKind, ResetOptions, TaskKind, TurnDirection};
 use super::observation::{ObservationLayout, LATERAL_BOUND, SCAN_OFFSET, TASK_OFFSET};
-use super::randomization::{
-    apply, factor_index, unit_uniform, Randomizer, TerrainMode, NUM_FACTORS,
-};
+use super::randomization::{apply, factor_index, Randomizer, TerrainMode, NUM_FACTORS};
 use super::task::{
     wrap_angle, EndReason, Footprint, NominalCache, NominalTurn, Rect, TurnSpec, NUM_TERMS,
     TERM_CONTROL, TERM_FAILURE, TERM_HAZARD, TERM_IMPACT, TERM_PROGRESS, TERM_SPEED, TERM_SUCCESS,
@@ -46,7 +44,8 @@ use crate::actuators::steering::steer_command_from_normalized;
 use crate::error::{Result, SimError};
 use crate::params::{RobotParams, GRAVITY};
 use crate::sensors::accelerometer::{Accelerometer, AccelerometerConfig};
-use crate::terrain::{midpoint_displacement, Heightfield, Obstacle, Surface, Terrain};
+use crate::terrain::midpoint::unit_uniform;
+use crate::terrain::{midpoint_displacement_in, Heightfield, Obstacle, Surface, Terrain};
 use crate::vehicle::state::{OMEGA, SPIN_RATE, STEER, SUSP, VEL, WHEELS};
 use crate::vehicle::Simulator;
 
@@ -343,21 +342,27 @@ impl Env {
             GroundKind::Flat => Ok(Terrain::flat()),
             GroundKind::Fractal => {
                 let key = (roughness.to_bits(), seed);
-                let hf = match &self.heightfield {
-                    Some((d, s, hf)) if (*d, *s) == key => hf.clone(),
-                    _ => {
-                        let hf = midpoint_displacement(
+                let hf = match self.heightfield.take() {
+                    Some((d, s, hf)) if (d, s) == key => hf,
+                    last => {
+                        // The last episode's terrain, if nothing else holds it any more (its
+                        // simulator is gone), lends its arrays to the new one.
+                        let storage = last
+                            .and_then(|(_, _, hf)| Arc::try_unwrap(hf).ok())
+                            .map(Heightfield::into_storage)
+                            .unwrap_or_default();
+                        let hf = midpoint_displacement_in(
+                            storage,
                             tc.iterations,
                             roughness,
                             tc.size,
                             tc.amplitude,
                             seed,
                         )?;
-                        let hf = Arc::new(hf.with_origin(tc.origin)?);
-                        self.heightfield = Some((key.0, key.1, hf.clone()));
-                        hf
+                        Arc::new(hf.with_origin(tc.origin)?)
                     }
                 };
+                self.heightfield = Some((key.0, key.1, hf.clone()));
                 Ok(Terrain::on_shared_heightfield(hf))
             }
         }

@@ -80,31 +80,60 @@ pub struct Heightfield {
 /// Side of the blocks of cells over which [`Heightfield`] keeps a slope bound, cells.
 const SLOPE_BLOCK: usize = 8;
 
-/// Slope bounds per block of cells (see [`Heightfield::slope_bound`]), and the blocks per row.
-fn block_slopes(nx: usize, ny: usize, z: &[f64], inv_spacing: f64) -> (Vec<f64>, usize) {
-    let bx = (nx - 1).div_ceil(SLOPE_BLOCK);
+/// The arrays of a heightfield that is no longer needed, to build the next one in
+/// ([`Heightfield::into_storage`], [`super::midpoint::midpoint_displacement_in`]): a new
+/// terrain per episode then reuses memory the process already touched instead of asking the
+/// kernel for fresh, zeroed pages (a fifth of a 257² terrain's build time, measured).
+#[derive(Debug, Clone, Default)]
+pub struct GridStorage {
+    pub(crate) heights: Vec<f64>,
+    cell_max: Vec<f64>,
+    block_slope: Vec<f64>,
+}
+
+/// Forms, in one pass over the cells, the highest corner of every cell (`cell_max`) and the
+/// slope bound per block of [`SLOPE_BLOCK`]² cells (`block_slope`, see
+/// [`Heightfield::slope_bound`]) into `store`'s arrays; returns the blocks per row.
+fn bounds(nx: usize, ny: usize, z: &[f64], inv_spacing: f64, store: &mut GridStorage) -> usize {
+    let cells = nx - 1;
+    let bx = cells.div_ceil(SLOPE_BLOCK);
     let by = (ny - 1).div_ceil(SLOPE_BLOCK);
-    // The largest squared difference per block first: √ and the scaling are monotone, so the
-    // root of the maximum is the maximum of the roots, bit for bit.
-    let mut out = vec![0.0f64; bx * by];
-    for j in 0..ny - 1 {
+    let GridStorage {
+        cell_max,
+        block_slope,
+        ..
+    } = store;
+    // (Every cell's maximum is written below: reused memory needs no clearing.)
+    cell_max.truncate(cells * (ny - 1));
+    cell_max.resize(cells * (ny - 1), 0.0);
+    block_slope.clear();
+    block_slope.resize(bx * by, 0.0);
+    // One row of squared slopes.
+    let mut row = vec![0.0; cells];
+    for (j, maxima) in cell_max.chunks_exact_mut(cells).enumerate() {
         let (lo, hi) = (&z[j * nx..(j + 1) * nx], &z[(j + 1) * nx..(j + 2) * nx]);
-        let row = &mut out[(j / SLOPE_BLOCK) * bx..(j / SLOPE_BLOCK + 1) * bx];
-        for (b, i0) in row.iter_mut().zip((0..nx - 1).step_by(SLOPE_BLOCK)) {
-            for i in i0..(i0 + SLOPE_BLOCK).min(nx - 1) {
-                let (z00, z10, z01, z11) = (lo[i], lo[i + 1], hi[i], hi[i + 1]);
-                // ∂z/∂x = ((z10 - z00)(1 - b) + (z11 - z01) b) / h and likewise ∂z/∂y: each
-                // lies between its values on the cell's two edges.
-                let gx = larger((z10 - z00).abs(), (z11 - z01).abs());
-                let gy = larger((z01 - z00).abs(), (z11 - z10).abs());
-                *b = larger(*b, gx * gx + gy * gy);
+        for (i, (m, g2)) in maxima.iter_mut().zip(row.iter_mut()).enumerate() {
+            let (z00, z10, z01, z11) = (lo[i], lo[i + 1], hi[i], hi[i + 1]);
+            *m = larger(larger(z00, z10), larger(z01, z11));
+            // ∂z/∂x = ((z10 - z00)(1 - b) + (z11 - z01) b) / h and likewise ∂z/∂y: each
+            // lies between its values on the cell's two edges.
+            let gx = larger((z10 - z00).abs(), (z11 - z01).abs());
+            let gy = larger((z01 - z00).abs(), (z11 - z10).abs());
+            *g2 = gx * gx + gy * gy;
+        }
+        // The largest squared slope per block first: √ and the scaling are monotone, so the
+        // root of the maximum is the maximum of the roots, bit for bit.
+        let blocks = &mut block_slope[(j / SLOPE_BLOCK) * bx..(j / SLOPE_BLOCK + 1) * bx];
+        for (b, chunk) in blocks.iter_mut().zip(row.chunks(SLOPE_BLOCK)) {
+            for &g2 in chunk {
+                *b = larger(*b, g2);
             }
         }
     }
-    for b in &mut out {
+    for b in block_slope.iter_mut() {
         *b = b.sqrt() * inv_spacing;
     }
-    (out, bx)
+    bx
 }
 
 /// The larger of two finite values: a single comparison, where `f64::max` also orders NaN
@@ -116,18 +145,6 @@ fn larger(a: f64, b: f64) -> f64 {
     } else {
         b
     }
-}
-
-/// The highest corner of every cell of an nx x ny grid.
-fn cell_maxima(nx: usize, ny: usize, z: &[f64]) -> Vec<f64> {
-    let mut out = vec![0.0; (nx - 1) * (ny - 1)];
-    for (j, row) in out.chunks_exact_mut(nx - 1).enumerate() {
-        let (lo, hi) = (&z[j * nx..(j + 1) * nx], &z[(j + 1) * nx..(j + 2) * nx]);
-        for (i, m) in row.iter_mut().enumerate() {
-            *m = larger(larger(lo[i], lo[i + 1]), larger(hi[i], hi[i + 1]));
-        }
-    }
-    out
 }
 
 /// Cell index, fraction within the cell, and 1.0 if the coordinate lay inside [0, n-1]
@@ -162,6 +179,19 @@ impl Heightfield {
         origin: [f64; 2],
         heights: Vec<f64>,
     ) -> Result<Self> {
+        Self::new_in(nx, ny, spacing, origin, heights, GridStorage::default())
+    }
+
+    /// [`Heightfield::new`] with its bounds formed in `storage`'s arrays (its heights are not
+    /// used: `heights` are).
+    pub fn new_in(
+        nx: usize,
+        ny: usize,
+        spacing: f64,
+        origin: [f64; 2],
+        heights: Vec<f64>,
+        mut storage: GridStorage,
+    ) -> Result<Self> {
         check_shape(nx, ny)?;
         check_positive("spacing", spacing)?;
         check_finite("origin[0]", origin[0])?;
@@ -173,22 +203,24 @@ impl Heightfield {
                 format!("must hold nx * ny = {nx} * {ny} = {} values", nx * ny),
             ));
         }
-        if let Some(k) = heights.iter().position(|h| !h.is_finite()) {
+        // (A fold without early exit, which vectorises; the position only on failure.)
+        if !heights.iter().fold(true, |ok, h| ok & h.is_finite()) {
+            let k = heights.iter().position(|h| !h.is_finite()).unwrap_or(0);
             return Err(SimError::invalid(
                 format!("heights[{k}] (i = {}, j = {})", k % nx, k / nx),
                 heights[k],
                 "must be finite",
             ));
         }
-        let (block_slope, blocks_x) = block_slopes(nx, ny, &heights, 1.0 / spacing);
+        let blocks_x = bounds(nx, ny, &heights, 1.0 / spacing, &mut storage);
         Ok(Self {
             nx,
             ny,
             spacing,
             x0: origin[0],
             y0: origin[1],
-            cell_max: cell_maxima(nx, ny, &heights),
-            block_slope,
+            cell_max: storage.cell_max,
+            block_slope: storage.block_slope,
             blocks_x,
             last_u: (nx - 1) as f64,
             last_v: (ny - 1) as f64,
@@ -262,6 +294,15 @@ impl Heightfield {
     /// Takes the heights out.
     pub fn into_heights(self) -> Vec<f64> {
         self.heights
+    }
+
+    /// Gives up the heightfield's arrays for the next one to be built in.
+    pub fn into_storage(self) -> GridStorage {
+        GridStorage {
+            heights: self.heights,
+            cell_max: self.cell_max,
+            block_slope: self.block_slope,
+        }
     }
 
     /// Height of grid point (i, j). Panics when out of range.

@@ -56,7 +56,7 @@ use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::heightfield::Heightfield;
+use super::heightfield::{GridStorage, Heightfield};
 use crate::error::{check_non_negative, check_open_interval, check_positive, Result, SimError};
 
 /// Largest number of passes accepted (a single square then has 4097² = 16.8 M points).
@@ -64,8 +64,27 @@ pub const MAX_ITERATIONS: u32 = 12;
 
 /// Uniform draw in [0, 1) from the top 53 bits of one 64-bit output.
 #[inline]
-pub(crate) fn unit_uniform(rng: &mut ChaCha8Rng) -> f64 {
-    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+pub(crate) fn unit_uniform<R: Rng + ?Sized>(rng: &mut R) -> f64 {
+    unit_from_word(rng.next_u64())
+}
+
+/// The uniform of [`unit_uniform`] from its 64-bit word.
+#[inline(always)]
+fn unit_from_word(word: u64) -> f64 {
+    (word >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// The next `out.len()` draws X = range·(U - 1/2) of the stream, U as [`unit_uniform`] would
+/// give them one call at a time: a ChaCha generator's `next_u64` from a fresh seed returns its
+/// words two at a time, little-endian, which is the stream's bytes read as u64 (`bytes` holds
+/// them: 8 per draw). In bulk, the loops that use them have no calls in them.
+fn draws(rng: &mut ChaCha8Rng, range: f64, bytes: &mut [u8], out: &mut [f64]) {
+    let bytes = &mut bytes[..8 * out.len()];
+    rng.fill_bytes(bytes);
+    for (x, b) in out.iter_mut().zip(bytes.chunks_exact(8)) {
+        let word = u64::from_le_bytes(b.try_into().expect("chunks of 8"));
+        *x = range * (unit_from_word(word) - 0.5);
+    }
 }
 
 /// Fractal terrain over one square of side `size` (m) with its four corners at height 0
@@ -81,9 +100,36 @@ pub fn midpoint_displacement(
     amplitude: f64,
     seed: u64,
 ) -> Result<Heightfield> {
+    midpoint_displacement_in(
+        GridStorage::default(),
+        iterations,
+        fractal_dimension,
+        size,
+        amplitude,
+        seed,
+    )
+}
+
+/// [`midpoint_displacement`] built in the arrays of a heightfield no longer needed
+/// ([`Heightfield::into_storage`]): the same bits, without fresh memory.
+pub fn midpoint_displacement_in(
+    storage: GridStorage,
+    iterations: u32,
+    fractal_dimension: f64,
+    size: f64,
+    amplitude: f64,
+    seed: u64,
+) -> Result<Heightfield> {
     check_positive("size", size)?;
     let corners = Heightfield::new(2, 2, size, [0.0, 0.0], vec![0.0; 4])?;
-    densify(&corners, iterations, fractal_dimension, amplitude, seed)
+    densify_in(
+        storage,
+        &corners,
+        iterations,
+        fractal_dimension,
+        amplitude,
+        seed,
+    )
 }
 
 /// Densifies a coarse grid of measured heights (any K x L >= 2 x 2, spacing d) by midpoint
@@ -92,6 +138,25 @@ pub fn midpoint_displacement(
 /// width of the first pass's noise (m); `amplitude = 0` gives the deterministic MPD mean
 /// (repeated neighbour averaging).
 pub fn densify(
+    coarse: &Heightfield,
+    iterations: u32,
+    fractal_dimension: f64,
+    amplitude: f64,
+    seed: u64,
+) -> Result<Heightfield> {
+    densify_in(
+        GridStorage::default(),
+        coarse,
+        iterations,
+        fractal_dimension,
+        amplitude,
+        seed,
+    )
+}
+
+/// [`densify`] built in `storage`'s arrays ([`midpoint_displacement_in`]).
+pub fn densify_in(
+    mut storage: GridStorage,
     coarse: &Heightfield,
     iterations: u32,
     fractal_dimension: f64,
@@ -122,56 +187,84 @@ pub fn densify(
                 format!("a {kx} x {ky} grid refined {iterations} times exceeds 2^26 points"),
             )
         })?;
-    let mut z = vec![0.0; points];
+    // Every point is written below (the coarse ones here, the others by exactly one step of
+    // one pass), so reused heights need no clearing.
+    let mut z = std::mem::take(&mut storage.heights);
+    z.truncate(points);
+    z.resize(points, 0.0);
     for j in 0..ky {
         for i in 0..kx {
             z[j * stride * nx + i * stride] = coarse.at(i, j);
         }
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    // One row's draws at a time.
+    let mut noise = vec![0.0; nx];
+    let mut bytes = vec![0u8; 8 * nx];
     for n in 1..=iterations {
         let step = stride >> (n - 1);
         let half = step / 2;
         let range = amplitude / 2f64.powf((n - 1) as f64 * hurst);
-        // Square step (eq. 2.1).
+        // Square step (eq. 2.1): row j from the rows half a step above and below.
         for j in (half..ny).step_by(step) {
-            for i in (half..nx).step_by(step) {
-                let mean = 0.25
-                    * (z[(j - half) * nx + i - half]
-                        + z[(j - half) * nx + i + half]
-                        + z[(j + half) * nx + i - half]
-                        + z[(j + half) * nx + i + half]);
-                z[j * nx + i] = mean + range * (unit_uniform(&mut rng) - 0.5);
+            let (above, rest) = z.split_at_mut(j * nx);
+            let (row, below) = rest.split_at_mut(nx);
+            let up = &above[(j - half) * nx..(j - half + 1) * nx];
+            let down = &below[(half - 1) * nx..half * nx];
+            let x = &mut noise[..(nx - half).div_ceil(step)];
+            draws(&mut rng, range, &mut bytes, x);
+            for (i, x) in (half..nx).step_by(step).zip(x.iter()) {
+                let mean = 0.25 * (up[i - half] + up[i + half] + down[i - half] + down[i + half]);
+                row[i] = mean + x;
             }
         }
         // Edge step (eq. 2.2): rows on the coarse lines hold x-edges at odd multiples of
-        // `half`; rows through the centres hold y-edges at multiples of `step`.
+        // `half`; rows through the centres hold y-edges at multiples of `step`. The mean is
+        // over the neighbours that exist, summed left, right, above, below from 0.0: the sums
+        // of the loop that tests each neighbour, bit for bit, without its tests.
         for j in (0..ny).step_by(half) {
-            let i0 = if j % step == 0 { half } else { 0 };
-            for i in (i0..nx).step_by(step) {
-                let mut sum = 0.0;
-                let mut count = 0.0;
-                if i >= half {
-                    sum += z[j * nx + i - half];
-                    count += 1.0;
+            let (above, rest) = z.split_at_mut(j * nx);
+            let (row, below) = rest.split_at_mut(nx);
+            if j % step == 0 {
+                // Both neighbours along the row exist; the grid's first and last rows have
+                // no row above or below.
+                let up = (j >= half).then(|| &above[(j - half) * nx..(j - half + 1) * nx]);
+                let down = (j + half < ny).then(|| &below[(half - 1) * nx..half * nx]);
+                let x = &mut noise[..(nx - half).div_ceil(step)];
+                draws(&mut rng, range, &mut bytes, x);
+                for (i, x) in (half..nx).step_by(step).zip(x.iter()) {
+                    let mut sum = 0.0 + row[i - half] + row[i + half];
+                    let mut count = 2.0;
+                    for v in [up, down].into_iter().flatten() {
+                        sum += v[i];
+                        count += 1.0;
+                    }
+                    row[i] = sum / count + x;
                 }
-                if i + half < nx {
-                    sum += z[j * nx + i + half];
-                    count += 1.0;
+            } else {
+                // Rows above and below exist; the first and last points miss one along it.
+                let up = &above[(j - half) * nx..(j - half + 1) * nx];
+                let down = &below[(half - 1) * nx..half * nx];
+                let x = &mut noise[..nx.div_ceil(step)];
+                draws(&mut rng, range, &mut bytes, x);
+                let l = nx - 1;
+                row[0] = (0.0 + row[half] + up[0] + down[0]) / 3.0 + x[0];
+                for (i, x) in (step..l).step_by(step).zip(&x[1..]) {
+                    let sum = 0.0 + row[i - half] + row[i + half] + up[i] + down[i];
+                    row[i] = sum / 4.0 + x;
                 }
-                if j >= half {
-                    sum += z[(j - half) * nx + i];
-                    count += 1.0;
-                }
-                if j + half < ny {
-                    sum += z[(j + half) * nx + i];
-                    count += 1.0;
-                }
-                z[j * nx + i] = sum / count + range * (unit_uniform(&mut rng) - 0.5);
+                row[l] = (0.0 + row[l - half] + up[l] + down[l]) / 3.0 + x[x.len() - 1];
             }
         }
     }
-    Heightfield::new(nx, ny, coarse.spacing() / stride as f64, coarse.origin(), z)
+    Heightfield::new_in(
+        nx,
+        ny,
+        coarse.spacing() / stride as f64,
+        coarse.origin(),
+        z,
+        storage,
+    )
 }
 
 #[cfg(test)]
@@ -193,6 +286,26 @@ mod tests {
         // Figure 2.8's "289 grid points" is N = 4.
         let hf = midpoint_displacement(4, 2.1, 1.0, 1.0, 0).unwrap();
         assert_eq!(hf.heights().len(), 289);
+    }
+
+    #[test]
+    fn built_in_reused_arrays_equals_built_fresh() {
+        // Arrays from a larger grid, a smaller one and the same size: heights, cell maxima
+        // and slope bounds all equal the fresh build's (stale values never show through).
+        let mut storage = GridStorage::default();
+        for (n, d, seed) in [(7u32, 2.8, 1u64), (4, 2.2, 2), (6, 2.5, 3), (6, 2.4, 4)] {
+            let fresh = midpoint_displacement(n, d, 3.0, 0.1, seed).unwrap();
+            let reused = midpoint_displacement_in(storage, n, d, 3.0, 0.1, seed).unwrap();
+            assert_eq!(reused, fresh, "N = {n}");
+            storage = reused.into_storage();
+        }
+        let coarse =
+            Heightfield::new(3, 2, 0.5, [1.0, 2.0], vec![0.1, -0.2, 0.0, 0.3, 0.05, -0.1]).unwrap();
+        let fresh = densify(&coarse, 3, 2.3, 0.02, 9).unwrap();
+        assert_eq!(
+            densify_in(storage, &coarse, 3, 2.3, 0.02, 9).unwrap(),
+            fresh
+        );
     }
 
     #[test]

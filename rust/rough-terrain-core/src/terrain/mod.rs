@@ -34,8 +34,8 @@ pub mod spectral;
 
 pub use contact::{WheelContact, WheelProbe};
 pub use estimate::{estimate_fractal_dimension, FractalEstimate};
-pub use heightfield::{Heightfield, DEFAULT_SECTION_TOLERANCE};
-pub use midpoint::{densify, midpoint_displacement};
+pub use heightfield::{GridStorage, Heightfield, DEFAULT_SECTION_TOLERANCE};
+pub use midpoint::{densify, densify_in, midpoint_displacement, midpoint_displacement_in};
 pub use obstacles::{Ground, Obstacle, ObstacleShape, Terrain};
 pub use spectral::spectral_surface;
 

@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 use nalgebra::Vector3;
 
-use super::heightfield::Heightfield;
+use super::heightfield::{GridStorage, Heightfield};
 use super::nearest::{nearest_in, nearest_on_heightfield, nearest_on_line};
 use super::section::{crossing, sweep, Piece, PieceSink, Profile};
 use super::{SectionClosest, Surface};
@@ -375,6 +375,17 @@ impl Terrain {
     /// The obstacles, in the order added.
     pub fn obstacles(&self) -> &[Obstacle] {
         &self.obstacles
+    }
+
+    /// The arrays of its heightfield for another to be built in, if no other terrain shares
+    /// it (else, or on a plane, empty ones).
+    pub fn into_storage(self) -> GridStorage {
+        match self.ground {
+            Ground::Heightfield(hf) => Arc::try_unwrap(hf)
+                .map(Heightfield::into_storage)
+                .unwrap_or_default(),
+            Ground::Plane { .. } => GridStorage::default(),
+        }
     }
 }
 
