@@ -3,6 +3,7 @@ control rate, and Python's share of the vector step time. A benchmark, not a tes
 
     python training/bench_env.py                      # Braking-v0, 64 sub-environments
     python training/bench_env.py --task all --json
+    python training/bench_env.py --physics-dt 0.004  # 5 substeps: faster, less accurate
 
 Measured, per task:
 - ``single``: ``gymnasium.make(ID).unwrapped`` stepped with random actions, reset at episode
@@ -62,10 +63,10 @@ class _TimedCore:
         return getattr(self._core, name)
 
 
-def bench_single(env_id: str, steps: int) -> dict[str, float]:
+def bench_single(env_id: str, steps: int, physics_dt: float | None) -> dict[str, float]:
     """Steps per second of one environment through Gymnasium (resets included), and the share
     of the time spent outside the Rust calls."""
-    env: Any = gym.make(env_id).unwrapped
+    env: Any = gym.make(env_id, physics_dt=physics_dt).unwrapped
     timed = _TimedCore(env._core)
     env._core = timed
     rng = np.random.default_rng(0)
@@ -87,10 +88,12 @@ def bench_single(env_id: str, steps: int) -> dict[str, float]:
     }
 
 
-def bench_vector(task: str, num_envs: int, threads: int, iters: int) -> dict[str, float]:
+def bench_vector(
+    task: str, num_envs: int, threads: int, iters: int, physics_dt: float | None
+) -> dict[str, float]:
     """Env steps per second of the vector environment (autoresets included) and the share of
     its step time spent outside the Rust call (action conversion, copies, info dicts)."""
-    venv = RoughTerrainVectorEnv(task, num_envs, threads=threads)
+    venv = RoughTerrainVectorEnv(task, num_envs, threads=threads, physics_dt=physics_dt)
     rng = np.random.default_rng(1)
     acts = _actions(rng, (iters, num_envs, 2))
     venv.reset(seed=0)
@@ -129,6 +132,12 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--single-steps", type=int, default=2000)
     parser.add_argument("--vector-iters", type=int, default=100)
+    parser.add_argument(
+        "--physics-dt",
+        type=float,
+        default=None,
+        help="physics step, s (default: the task's; the README gives the accuracy of others)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
 
@@ -136,11 +145,13 @@ def main() -> None:
     results: dict[str, Any] = {"physics": bench_physics(args.threads)}
     for env_id in ids:
         name = env_id.split("/")[-1]
-        env: Any = gym.make(env_id).unwrapped
+        env: Any = gym.make(env_id, physics_dt=args.physics_dt).unwrapped
         substeps = round(env.control_dt / env.config["physics_dt"])
         row: dict[str, Any] = {"control_hz": 1.0 / env.control_dt, "substeps": substeps}
-        row.update(bench_single(env_id, args.single_steps))
-        row.update(bench_vector(env.task, args.num_envs, args.threads, args.vector_iters))
+        row.update(bench_single(env_id, args.single_steps, args.physics_dt))
+        row.update(
+            bench_vector(env.task, args.num_envs, args.threads, args.vector_iters, args.physics_dt)
+        )
         results[name] = row
     if args.json:
         print(json.dumps(results, indent=2))

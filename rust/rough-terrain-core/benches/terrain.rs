@@ -13,7 +13,8 @@ use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rough_terrain_core::terrain::{
-    midpoint_displacement, spectral_surface, Heightfield, Obstacle, Surface, Terrain, WheelProbe,
+    midpoint_displacement, midpoint_displacement_in, spectral_surface, GridStorage, Heightfield,
+    Obstacle, Surface, Terrain, WheelProbe,
 };
 
 const R: f64 = 0.061;
@@ -203,6 +204,15 @@ fn generation(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("midpoint_displacement_257", |b| {
         b.iter(|| midpoint_displacement(8, black_box(2.3), SIZE, 0.05, 1).unwrap())
+    });
+    // A new terrain in the last one's arrays, as every episode and every study case builds it.
+    g.bench_function("midpoint_displacement_257_reused", |b| {
+        let mut storage = GridStorage::default();
+        b.iter(|| {
+            let taken = std::mem::take(&mut storage);
+            let hf = midpoint_displacement_in(taken, 8, black_box(2.3), SIZE, 0.05, 1).unwrap();
+            storage = hf.into_storage();
+        })
     });
     g.bench_function("spectral_surface_257", |b| {
         b.iter(|| spectral_surface(257, black_box(2.3), SIZE, 0.02, 1).unwrap())
