@@ -181,6 +181,45 @@ fn halving_the_step_changes_the_metrics_by_under_half_a_percent() {
     assert!((a / b - 1.0).abs() < 0.005, "bump peak {a} vs {b}");
 }
 
+/// Why the environments keep 2 ms (ten steps per 50 Hz control step) although 4 ms would nearly
+/// double their throughput: against the midpoint rule at 0.5 ms on the terrains of seeds 1-20,
+/// the default scheme's stops move several times more at 4 ms than at 2 ms, and the spinning
+/// ones (4 m/s with the combined-slip weights) by percents. A study (`--ignored --nocapture`
+/// prints the README's figures).
+#[test]
+#[ignore]
+fn a_4_ms_step_is_several_times_less_accurate() {
+    for (speed, effects) in [
+        (2.0, Effects::default()),
+        (2.0, no_combined_slip()),
+        (4.0, no_combined_slip()),
+        (4.0, Effects::default()),
+    ] {
+        let errors: Vec<[f64; 2]> = (1..=20u64)
+            .into_par_iter()
+            .map(|seed| {
+                let t = rough_terrain_seeded(seed);
+                let run =
+                    |dt, integrator| stopping_distance(t.clone(), speed, dt, integrator, effects);
+                let reference = run(0.5e-3, Integrator::Midpoint);
+                [2e-3, 4e-3].map(|dt| (run(dt, Integrator::default()) / reference - 1.0).abs())
+            })
+            .collect();
+        let worst = |k: usize| errors.iter().map(|e| e[k]).fold(0.0, f64::max);
+        let mean = |k: usize| errors.iter().map(|e| e[k]).sum::<f64>() / errors.len() as f64;
+        eprintln!(
+            "{speed} m/s, combined slip {}: 2 ms worst {:.3} % mean {:.3} %; 4 ms worst {:.3} % \
+             mean {:.3} %",
+            effects.combined_slip,
+            100.0 * worst(0),
+            100.0 * mean(0),
+            100.0 * worst(1),
+            100.0 * mean(1)
+        );
+        assert!(worst(1) > 2.0 * worst(0) && mean(1) > 1.5 * mean(0));
+    }
+}
+
 #[test]
 fn the_second_order_schemes_agree_with_rk4() {
     // Where the runs converge (no spin), the second-order schemes (the default and the midpoint
