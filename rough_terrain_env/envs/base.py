@@ -56,7 +56,9 @@ class RoughTerrainEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         control_hz: agent rate, Hz (default 50); the physics substeps are hidden.
         physics_dt: physics step, s (default 0.002 for braking and turning on fractal
             ground, 0.001 for the sharp-edged obstacles; ``1 / (control_hz * physics_dt)``
-            must be a whole number).
+            must be a whole number). 0.004 nearly doubles the throughput of braking and
+            turning, at measured cost: stops move 3-5 times more than at the converged
+            default (the README's speed section).
         time_limit: truncation time after the hand-over, s (task default if None).
         randomization: ``"nominal"`` or a dict from
             :func:`~rough_terrain_env.envs.normal_randomization` /
