@@ -148,11 +148,10 @@ fn larger(a: f64, b: f64) -> f64 {
 }
 
 /// Cell index, fraction within the cell, and 1.0 if the coordinate lay inside [0, n-1]
-/// (0.0 if it was clamped). `inv_spacing` is 1 / spacing.
+/// (0.0 if it was clamped). `inv_spacing` is 1 / spacing, `last` is n - 1 as a float.
 #[inline(always)]
-fn locate(v: f64, v0: f64, inv_spacing: f64, n: usize) -> (usize, f64, f64) {
+fn locate(v: f64, v0: f64, inv_spacing: f64, n: usize, last: f64) -> (usize, f64, f64) {
     let t = (v - v0) * inv_spacing;
-    let last = (n - 1) as f64;
     if t >= 0.0 && t <= last {
         // (Through i64: conversions between f64 and i64 are single instructions.)
         let i = (t as i64).min(n as i64 - 2);
@@ -319,17 +318,17 @@ impl Heightfield {
 
     #[inline(always)]
     fn corners(&self, i: usize, j: usize) -> (f64, f64, f64, f64) {
-        let k = j * self.nx + i;
-        let lo = &self.heights[k..k + 2];
-        let hi = &self.heights[k + self.nx..k + self.nx + 2];
-        (lo[0], lo[1], hi[0], hi[1])
+        let nx = self.nx;
+        // (One range check for the four corners.)
+        let z = &self.heights[j * nx + i..j * nx + i + nx + 2];
+        (z[0], z[1], z[nx], z[nx + 1])
     }
 
     /// Height and gradient by bilinear interpolation (module docs: clamped outside).
     #[inline]
     pub fn height_gradient_at(&self, x: f64, y: f64) -> (f64, [f64; 2]) {
-        let (i, u, inx) = locate(x, self.x0, self.inv_spacing, self.nx);
-        let (j, v, iny) = locate(y, self.y0, self.inv_spacing, self.ny);
+        let (i, u, inx) = locate(x, self.x0, self.inv_spacing, self.nx, self.last_u);
+        let (j, v, iny) = locate(y, self.y0, self.inv_spacing, self.ny, self.last_v);
         let (z00, z10, z01, z11) = self.corners(i, j);
         let ax = z10 - z00;
         let bx = z11 - z01;
@@ -365,8 +364,8 @@ impl Heightfield {
     /// Height by bilinear interpolation (module docs: clamped outside).
     #[inline]
     pub fn height_at(&self, x: f64, y: f64) -> f64 {
-        let (i, u, _) = locate(x, self.x0, self.inv_spacing, self.nx);
-        let (j, v, _) = locate(y, self.y0, self.inv_spacing, self.ny);
+        let (i, u, _) = locate(x, self.x0, self.inv_spacing, self.nx, self.last_u);
+        let (j, v, _) = locate(y, self.y0, self.inv_spacing, self.ny, self.last_v);
         let (z00, z10, z01, z11) = self.corners(i, j);
         let lo = z00 + u * (z10 - z00);
         let hi = z01 + u * (z11 - z01);
@@ -737,8 +736,8 @@ impl Heightfield {
         loop {
             let sb = cx.next.min(cy.next).min(s1);
             let sm = 0.5 * (sa + sb);
-            let (i, um, inx) = locate(o[0] + sm * d[0], self.x0, ih, self.nx);
-            let (j, vm, iny) = locate(o[1] + sm * d[1], self.y0, ih, self.ny);
+            let (i, um, inx) = locate(o[0] + sm * d[0], self.x0, ih, self.nx, self.last_u);
+            let (j, vm, iny) = locate(o[1] + sm * d[1], self.y0, ih, self.ny, self.last_v);
             let (z00, z10, z01, z11) = self.corners(i, j);
             let (xi, yj) = (self.x0 + i as f64 * h, self.y0 + j as f64 * h);
             // Inside the grid the cell coordinates move with s; on a clamped axis they stay.
