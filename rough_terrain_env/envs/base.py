@@ -57,8 +57,9 @@ class RoughTerrainEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         physics_dt: physics step, s (default 0.002 for braking and turning on fractal
             ground, 0.001 for the sharp-edged obstacles; ``1 / (control_hz * physics_dt)``
             must be a whole number). 0.004 nearly doubles the throughput of braking and
-            turning, at measured cost: stops move 3-5 times more than at the converged
-            default (the README's speed section).
+            turning, at measured cost: the largest error of a stop without a spin is 3-5
+            times that of the converged default, the mean error about twice, a spinning stop's
+            mean error 8 times (the README's speed section).
         time_limit: truncation time after the hand-over, s (task default if None).
         randomization: ``"nominal"`` or a dict from
             :func:`~rough_terrain_env.envs.normal_randomization` /
