@@ -78,6 +78,18 @@ def test_overrides_change_the_levels_and_are_recorded():
     d = r.to_dict()
     assert d["suite"] == benchmark.SUITE and d["suite_version"] == benchmark.SUITE_VERSION
     assert d["level"] == "nominal" and d["levels"][0]["seed"] == 1_001
+    # Bad overrides are named with their value, before any episode runs.
+    for bad, needle in (({"episodes": 0}, "episodes must be an integer >= 1, got 0"),
+                        ({"episodes": 2.5}, "episodes must be an integer"),
+                        ({"seed": -1}, "seed must be an integer >= 0, got -1"),
+                        ({"uncertainty": float("nan")}, r"uncertainty .* got nan"),
+                        ({"uncertainty": 1.5}, r"uncertainty .* \[0, 1\], got 1.5"),
+                        ({"uncertainty": True}, "uncertainty"),
+                        ({"speed": 3}, "unknown override 'speed'")):
+        with pytest.raises(ValueError, match=needle):
+            benchmark.apply_overrides(lv, bad)
+    with pytest.raises(ValueError, match="episodes must be"):
+        benchmark.run("RoughTerrain/Bump-v0", [controllers.SpeedHold(None)], episodes=0)
     with pytest.raises(ValueError, match="distinct names"):
         benchmark.run("RoughTerrain/Bump-v0", [controllers.SpeedHold(2.0)] * 2, episodes=2)
 

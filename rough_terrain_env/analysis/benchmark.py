@@ -319,14 +319,28 @@ def run(
 
 
 def apply_overrides(lv: Level, overrides: Mapping[str, Any]) -> Level:
-    """``lv`` with the overrides of :func:`run`."""
+    """``lv`` with the overrides of :func:`run`; a wrong override raises ``ValueError``
+    naming it (rather than, say, a NaN u silently running the nominal parameters)."""
     changes: dict[str, Any] = {}
+    unknown = sorted(set(overrides) - {"episodes", "seed", "uncertainty", "sensor_noise"})
+    if unknown:
+        raise ValueError(f"unknown override {unknown[0]!r}; expected episodes, seed, "
+                         f"uncertainty or sensor_noise")
+    for key in ("episodes", "seed"):
+        if key in overrides:
+            v = overrides[key]
+            low = 1 if key == "episodes" else 0
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < low:
+                raise ValueError(f"{key} must be an integer >= {low}, got {v!r}")
     if "episodes" in overrides:
         changes["episodes"] = int(overrides["episodes"])
     if "seed" in overrides:
         changes["seed"] = lv.seed + int(overrides["seed"])
     if "uncertainty" in overrides:
-        changes["uncertainty"] = float(overrides["uncertainty"])
+        u = overrides["uncertainty"]
+        if isinstance(u, bool) or not isinstance(u, int | float) or not 0.0 <= u <= 1.0:
+            raise ValueError(f"uncertainty must be a number in [0, 1], got {u!r}")
+        changes["uncertainty"] = float(u)
     if "sensor_noise" in overrides:
         changes["sensor_noise"] = bool(overrides["sensor_noise"])
     return replace(lv, **changes) if changes else lv
