@@ -49,6 +49,18 @@ def test_every_shipped_config_loads():
         assert cfg["train_levels"] == [lv.name for lv in benchmark.levels(cfg["env_id"])]
 
 
+def test_the_resolved_config_reads_back(tmp_path):
+    # A run's config.toml is the config it ran with, nested tables (turning's training
+    # rewards) and quoted keys included.
+    for path in sorted((ROOT / "training" / "configs").glob("*.toml")):
+        cfg = train.load_config(path, ['env_config.params."tire.friction"=0.9'])
+        resolved = tmp_path / f"{path.stem}.toml"
+        resolved.write_text(train._toml(cfg), encoding="utf-8")
+        assert train.load_config(resolved) == cfg, path.name
+    assert train.load_config(ROOT / "training" / "configs" / "turning_ppo.toml")[
+        "env_config"]["rewards"] == {"tracking": 0.1, "failure": 20.0}
+
+
 def test_config_errors_name_the_key(tmp_path):
     path = ROOT / "training" / "configs" / "bump_ppo.toml"
     for sets, needle in ((["bogus=1"], "'bogus'"), (["evaluation.bogus=1"], "evaluation.bogus"),
@@ -66,8 +78,17 @@ def test_config_errors_name_the_key(tmp_path):
     assert cfg["hyperparameters"]["n_steps"] == 32 and cfg["hyperparameters"]["n_epochs"] == 5
 
 
-def test_a_short_ppo_run_beats_random_and_its_policy_round_trips(tmp_path, capsys):
+def test_a_short_ppo_run_beats_random_and_its_policy_round_trips(tmp_path, capsys,
+                                                                 monkeypatch):
     out = tmp_path / "ppo"
+    # Without TensorBoard nothing is written outside --out (SB3's default logger would make
+    # an SB3-<date> folder in the temporary directory).
+    import tempfile
+
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
     cfg = train.load_config(ROOT / "training" / "configs" / "ramp_ppo.toml", [
         *QUICK, "timesteps=20000", "num_envs=16", "hyperparameters.batch_size=256",
         "evaluation.every=10000", "evaluation.episodes=8", "evaluation.levels=[\"nominal\"]",
@@ -86,6 +107,7 @@ def test_a_short_ppo_run_beats_random_and_its_policy_round_trips(tmp_path, capsy
     assert [len(list((out / "videos" / f"{n}_steps").iterdir())) for n in (10000, 20000)] == [
         1, 1]
     assert len(train.checkpoints(out / "checkpoints")) == 2  # keep = 2
+    assert list(scratch.iterdir()) == []
     env_id = cfg["env_id"]
     policy = controllers.load_policy(final)
     assert policy.meta["algo"] == "PPO" and policy.meta["env_id"] == env_id

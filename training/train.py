@@ -407,6 +407,11 @@ def train(cfg: dict[str, Any], out: Path, *, resume: bool = False, force: bool =
                          policy_kwargs=dict(cfg["policy_kwargs"]) or None,
                          tensorboard_log=str(out / "tb") if tensorboard else None,
                          **cfg["hyperparameters"])
+    if not tensorboard:
+        # No outputs; SB3's default logger would make an empty SB3-<date> folder in /tmp.
+        from stable_baselines3.common.logger import Logger
+
+        model.set_logger(Logger(folder=None, output_formats=[]))
     (out / "config.toml").write_text(_toml(cfg), encoding="utf-8")
     t_start = time.perf_counter()
     state: dict[str, Any] = {"last": start_steps, "best": _best_so_far(out)}
@@ -453,15 +458,36 @@ def _best_so_far(out: Path) -> float:
     return max((r["mean_score"] for r in rows), default=-1.0)
 
 
-def _toml(cfg: dict[str, Any]) -> str:
-    """The resolved config as TOML (scalars and lists; tables one level deep)."""
-    def value(v: Any) -> str:
-        return json.dumps(v) if not isinstance(v, bool) else ("true" if v else "false")
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 
-    lines = [f"{k} = {value(v)}" for k, v in cfg.items() if not isinstance(v, dict)]
-    for k, v in cfg.items():
-        if isinstance(v, dict):
-            lines += ["", f"[{k}]"] + [f"{kk} = {value(vv)}" for kk, vv in v.items()]
+
+def _toml(cfg: dict[str, Any]) -> str:
+    """The resolved config as TOML that :func:`load_config` reads back (nested tables as
+    dotted sections, keys quoted where TOML needs it)."""
+    def key(k: str) -> str:
+        return k if _BARE_KEY.match(k) else json.dumps(k)
+
+    def value(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, list | tuple):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        if v is None or isinstance(v, dict):
+            raise ConfigError(f"cannot write {v!r} as a TOML value")
+        return json.dumps(v)
+
+    lines: list[str] = []
+
+    def table(prefix: str, d: dict[str, Any]) -> None:
+        scalars = [(k, v) for k, v in d.items() if not isinstance(v, dict)]
+        tables = [(k, v) for k, v in d.items() if isinstance(v, dict)]
+        if prefix and (scalars or not tables):
+            lines.extend(["", f"[{prefix}]"])
+        lines.extend(f"{key(k)} = {value(v)}" for k, v in scalars if v is not None)
+        for k, v in tables:
+            table(f"{prefix}.{key(k)}" if prefix else key(k), v)
+
+    table("", cfg)
     return "\n".join(lines) + "\n"
 
 
