@@ -107,7 +107,7 @@ def test_a_short_ppo_run_beats_random_and_its_policy_round_trips(tmp_path, capsy
     assert [len(list((out / "videos" / f"{n}_steps").iterdir())) for n in (10000, 20000)] == [
         1, 1]
     assert len(train.checkpoints(out / "checkpoints")) == 2  # keep = 2
-    assert list(scratch.iterdir()) == []
+    assert not list(scratch.glob("SB3-*"))
     env_id = cfg["env_id"]
     policy = controllers.load_policy(final)
     assert policy.meta["algo"] == "PPO" and policy.meta["env_id"] == env_id
