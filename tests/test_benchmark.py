@@ -57,7 +57,8 @@ def test_a_deterministic_controller_scores_the_same_every_run():
 
 def test_the_hardest_levels_leave_headroom_to_the_baseline():
     # The canonical hardest level of every task: the baseline is far from saturating it (the
-    # docs give every level's scores; measured 0.09-0.42 here).
+    # docs give every level's scores; measured on its 200 episodes: braking 0.16, turning
+    # 0.11, bump 0.36, ramp 0.44, ditch 0.35, each interval's top below 0.51).
     for env_id in ENV_IDS:
         lv = benchmark.level(env_id, "hardest")
         s = controllers.evaluate(env_id, controllers.baseline(env_id), cases=lv.cases(),
