@@ -14,7 +14,9 @@
 //! - [`vehicle`]: the 15-DOF equations of motion, integrator and [`vehicle::Simulator`];
 //! - [`maneuvers`]: braking, turning and obstacle traversal (chapters 3 and 4);
 //! - [`closed_form`]: the analytic stopping distance (Appendix B.2), derived again;
-//! - [`env`](mod@env): reinforcement-learning tasks, observations, domain randomisation, vector stepping;
+//! - [`randomization`]: the Table 4.1 factors and the input distributions of sections 4.3-4.4,
+//!   for the environments' domain randomisation and the studies;
+//! - [`env`](mod@env): reinforcement-learning tasks, observations, vector stepping;
 //! - [`batch`]: many independent runs over all cores, in input order;
 //! - [`predict`]: maneuver outcome bands from a snapshot under parameter samples (the planner's
 //!   "trajectory band");
@@ -31,7 +33,7 @@
 //! 1. `error`
 //! 2. `params`
 //! 3. `numerics`: fast elementary functions, random draws, the stiff-term split, angle wrapping
-//! 4. `terrain`, `tire`, `actuators`, `sensors`, `closed_form`
+//! 4. `terrain`, `tire`, `actuators`, `sensors`, `closed_form`, `randomization`
 //! 5. `vehicle`
 //! 6. `maneuvers`
 //! 7. `batch`, `validation`, `throughput`
@@ -50,6 +52,7 @@ pub mod maneuvers;
 mod numerics;
 pub mod params;
 pub mod predict;
+pub mod randomization;
 pub mod sensors;
 pub mod terrain;
 pub mod throughput;
@@ -147,7 +150,9 @@ mod layering {
                 continue;
             }
             let Some(&own) = layers.get(&module) else {
-                errors.push(format!("module `{module}` is missing from the dependency order"));
+                errors.push(format!(
+                    "module `{module}` is missing from the dependency order"
+                ));
                 continue;
             };
             let text = std::fs::read_to_string(file).expect("readable");

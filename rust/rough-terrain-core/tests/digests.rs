@@ -98,7 +98,7 @@ fn vector_digest() -> u64 {
     let mut venv = VectorEnv::new(randomized(TaskKind::Braking), n, Some(2)).unwrap();
     let dim = venv.obs_dim();
     let terms_per = rough_terrain_core::env::REWARD_TERMS.len();
-    let factors_per = rough_terrain_core::env::thesis_factors().len();
+    let factors_per = rough_terrain_core::randomization::thesis_factors().len();
     let (mut obs, mut reward, mut term, mut trunc) = (
         vec![0f32; n * dim],
         vec![0.0; n],

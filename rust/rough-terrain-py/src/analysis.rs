@@ -4,11 +4,11 @@
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use rough_terrain_core::closed_form::{thesis_stopping_distance, BrakingCase};
-use rough_terrain_core::env::randomization::{
-    apply_named, thesis_factors, FactorTarget, NOMINAL_ROUGHNESS, SOBOL_RANGE, UNCERTAINTY_LEVELS,
-};
 use rough_terrain_core::params::{
     STUDY_TERRAIN_AMPLITUDE, STUDY_TERRAIN_ITERATIONS, STUDY_TERRAIN_SIZE,
+};
+use rough_terrain_core::randomization::{
+    apply_named, thesis_factors, FactorTarget, NOMINAL_ROUGHNESS, SOBOL_RANGE, UNCERTAINTY_LEVELS,
 };
 use rough_terrain_core::validation::{realised_sliding_friction, stiff_robot, STIFF_DT};
 use rough_terrain_core::{RobotParams, SimError};
@@ -86,7 +86,7 @@ fn braking_closed_form<'py>(
     Ok(out.into_pyarray(py))
 }
 
-/// Applies factor values (`env::randomization::apply_named`) for one row.
+/// Applies factor values (`randomization::apply_named`) for one row.
 fn apply_row(
     base: &RobotParams,
     roughness: f64,
@@ -113,7 +113,7 @@ fn matrix_rows(x: &PyReadonlyArray2<'_, f64>, names: &[String]) -> PyResult<Vec<
 }
 
 /// The closed-form stopping distance for each row of `x`, whose columns are the Table 4.1
-/// factors `names` (`env::randomization`) applied to `params` (JSON). The locked tires'
+/// factors `names` (`randomization`) applied to `params` (JSON). The locked tires'
 /// sliding friction is the one the Magic Formula realises at the rear load
 /// (`validation::realised_sliding_friction`), so the peak friction `tire.friction` is the
 /// friction factor, as in the simulation.
@@ -179,7 +179,7 @@ fn apply_factors_json(
     out.map_err(|(i, e)| in_row(i, e))
 }
 
-/// The eleven factors of Table 4.1 (`env::randomization::thesis_factors`) as JSON: name,
+/// The eleven factors of Table 4.1 (`randomization::thesis_factors`) as JSON: name,
 /// symbol, title, description, unit, nominal (for `params` and `roughness`), physical bounds
 /// and the parameter paths each moves.
 #[pyfunction]

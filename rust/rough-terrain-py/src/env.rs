@@ -7,11 +7,11 @@ use numpy::PyReadwriteArray2;
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rough_terrain_core::env::randomization::{self, FactorTarget, NUM_FACTORS};
 use rough_terrain_core::env::task::{EndReason, NUM_TERMS, REWARD_TERMS};
 use rough_terrain_core::env::{
     Env, EnvConfig, EpisodeStatus, RenderState, ResetOptions, TaskKind, VectorBuffers, VectorEnv,
 };
+use rough_terrain_core::randomization::{self, FactorTarget, NUM_FACTORS};
 use rough_terrain_core::terrain::Surface;
 use rough_terrain_core::RobotParams;
 

@@ -11,12 +11,12 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::randomization::{RandomizationConfig, Randomizer, NOMINAL_ROUGHNESS};
 use crate::error::{
     check_finite, check_non_negative, check_open_interval, check_positive, Result, SimError,
 };
 use crate::params::{ObstacleParams, RobotParams};
 use crate::params::{STUDY_TERRAIN_AMPLITUDE, STUDY_TERRAIN_ITERATIONS, STUDY_TERRAIN_SIZE};
+use crate::randomization::{factor_index, RandomizationConfig, Randomizer, NOMINAL_ROUGHNESS};
 use crate::vehicle::{Effects, Integrator};
 
 /// The tasks.
@@ -90,7 +90,7 @@ pub enum GroundKind {
 pub struct TerrainConfig {
     /// Flat or fractal ground.
     pub ground: GroundKind,
-    /// Nominal fractal dimension D, in (2, 3) (see `randomization::NOMINAL_ROUGHNESS`).
+    /// Nominal fractal dimension D, in (2, 3) (see `crate::randomization::NOMINAL_ROUGHNESS`).
     pub roughness: f64,
     /// Midpoint-displacement passes N: (2^N + 1)² points (at most 10).
     pub iterations: u32,
@@ -708,7 +708,7 @@ pub struct ResetOptions {
     pub speed: Option<f64>,
     /// Terrain roughness D (overrides the randomised value).
     pub roughness: Option<f64>,
-    /// Factor values by name (`randomization::thesis_factors`), overriding the sampled ones.
+    /// Factor values by name (`crate::randomization::thesis_factors`), overriding the sampled ones.
     pub factors: BTreeMap<String, f64>,
     /// Robot parameters by dotted name, applied last (`RobotParams::set`).
     pub params: BTreeMap<String, Value>,
@@ -749,7 +749,7 @@ impl ResetOptions {
         }
         for (k, v) in &self.factors {
             check_finite(&format!("options.factors.{k}"), *v)?;
-            super::randomization::factor_index(k)?;
+            factor_index(k)?;
         }
         if let Some(v) = self.obstacle_range {
             check_finite("options.obstacle_range", v)?;

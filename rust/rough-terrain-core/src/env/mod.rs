@@ -3,8 +3,7 @@
 //! when a short-range obstacle appears.
 //!
 //! - [`config`]: tasks, control rate, sensors, terrain, rewards, episode ends ([`EnvConfig`]);
-//! - [`randomization`]: the eleven factors of Table 4.1 and the distributions of sections
-//!   4.3-4.4 (shared with the studies);
+//!   its domain randomisation is [`crate::randomization`]'s, shared with the studies;
 //! - [`observation`]: the observation vector's layout, bounds and assembly;
 //! - [`task`]: end reasons, reward terms, the footprint collision test, the nominal turn;
 //! - [`single`]: one environment ([`Env`]): simulator, task state, RNG streams;
@@ -14,13 +13,11 @@
 
 pub mod config;
 pub mod observation;
-pub mod randomization;
 pub mod single;
 pub mod task;
 pub mod vector;
 
 pub use config::{EnvConfig, ResetOptions, TaskKind};
-pub use randomization::{apply, thesis_factors, Distribution, Factor, FactorTarget};
 pub use single::{Env, EpisodeSample, EpisodeStatus, RenderState, StepResult};
 pub use task::{EndReason, REWARD_TERMS};
 pub use vector::{VectorBuffers, VectorEnv};

@@ -33,7 +33,6 @@ use serde::Serialize;
 
 use super::config::{DriveMapping, EnvConfig, GroundKind, ResetOptions, TaskKind, TurnDirection};
 use super::observation::{ObservationLayout, LATERAL_BOUND, SCAN_OFFSET, TASK_OFFSET};
-use super::randomization::{apply, factor_index, Randomizer, TerrainMode, NUM_FACTORS};
 use super::task::{
     EndReason, Footprint, NominalCache, NominalTurn, Rect, TurnSpec, NUM_TERMS, TERM_CONTROL,
     TERM_FAILURE, TERM_HAZARD, TERM_IMPACT, TERM_PROGRESS, TERM_SPEED, TERM_SUCCESS, TERM_TIME,
@@ -44,6 +43,7 @@ use crate::actuators::steering::steer_command_from_normalized;
 use crate::error::{Result, SimError};
 use crate::numerics::{uniform_in, unit_uniform, wrap_angle};
 use crate::params::{RobotParams, GRAVITY};
+use crate::randomization::{apply, factor_index, Randomizer, TerrainMode, NUM_FACTORS};
 use crate::sensors::accelerometer::{Accelerometer, AccelerometerConfig};
 use crate::terrain::{midpoint_displacement_in, Heightfield, Obstacle, Surface, Terrain};
 use crate::vehicle::state::{OMEGA, SPIN_RATE, STEER, SUSP, VEL, WHEELS};

@@ -6,11 +6,11 @@ use rand_chacha::ChaCha8Rng;
 
 use super::config::*;
 use super::observation::{SCAN_OFFSET, TASK_OFFSET};
-use super::randomization::{Distribution, RandomizationConfig, TerrainMode, NUM_FACTORS};
 use super::task::NUM_TERMS;
 use super::*;
 use crate::closed_form::BrakingCase;
 use crate::params::GRAVITY;
+use crate::randomization::{Distribution, RandomizationConfig, TerrainMode, NUM_FACTORS};
 use crate::terrain::Surface;
 
 /// A reproducible action stream in [-1.2, 1.2]² (so that clipping is exercised).

@@ -20,10 +20,10 @@ use rayon::prelude::*;
 
 use super::config::{EnvConfig, ResetOptions};
 use super::observation::ObservationLayout;
-use super::randomization::NUM_FACTORS;
 use super::single::Env;
 use super::task::{EndReason, NominalCache, NUM_TERMS};
 use crate::error::{Result, SimError};
+use crate::randomization::NUM_FACTORS;
 
 /// Output buffers of one vector call, each with one row per sub-environment.
 #[derive(Debug)]
