@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SimError};
-use crate::maneuvers::traverse::obstacle_terrain;
+use crate::maneuvers::obstacle_terrain;
 use crate::maneuvers::{
     braking, traverse, turning, BrakingConfig, BrakingResult, ObstacleKind, TraverseConfig,
     TraverseResult, TurningConfig, TurningResult,

@@ -80,7 +80,7 @@ impl SimError {
 pub type Result<T> = std::result::Result<T, SimError>;
 
 /// Checks that `value` is finite and strictly positive.
-pub fn check_positive(field: &str, value: f64) -> Result<()> {
+pub(crate) fn check_positive(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
@@ -89,7 +89,7 @@ pub fn check_positive(field: &str, value: f64) -> Result<()> {
 }
 
 /// Checks that `value` is finite and non-negative.
-pub fn check_non_negative(field: &str, value: f64) -> Result<()> {
+pub(crate) fn check_non_negative(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
@@ -98,7 +98,7 @@ pub fn check_non_negative(field: &str, value: f64) -> Result<()> {
 }
 
 /// Checks that `value` is finite.
-pub fn check_finite(field: &str, value: f64) -> Result<()> {
+pub(crate) fn check_finite(field: &str, value: f64) -> Result<()> {
     if value.is_finite() {
         Ok(())
     } else {
@@ -107,7 +107,7 @@ pub fn check_finite(field: &str, value: f64) -> Result<()> {
 }
 
 /// Checks that `value` lies in the open interval `(lo, hi)`.
-pub fn check_open_interval(field: &str, value: f64, lo: f64, hi: f64) -> Result<()> {
+pub(crate) fn check_open_interval(field: &str, value: f64, lo: f64, hi: f64) -> Result<()> {
     if value.is_finite() && value > lo && value < hi {
         Ok(())
     } else {
@@ -133,7 +133,10 @@ pub fn parse_json<T: DeserializeOwned>(what: &str, text: &str) -> Result<T> {
 }
 
 /// [`parse_json`] from a JSON tree.
-pub fn from_json_value<T: DeserializeOwned>(what: &str, value: serde_json::Value) -> Result<T> {
+pub(crate) fn from_json_value<T: DeserializeOwned>(
+    what: &str,
+    value: serde_json::Value,
+) -> Result<T> {
     serde_path_to_error::deserialize(value).map_err(|e| parse_failure(what, e))
 }
 

@@ -24,18 +24,18 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::actuators::drivetrain::DriveCommand;
-use crate::actuators::steering::step_steer_command;
+use crate::actuators::step_steer_command;
+use crate::actuators::DriveCommand;
 use crate::batch::TerrainSpec;
 use crate::error::{check_finite, check_positive, Result, SimError};
-use crate::maneuvers::braking::{horizontal_velocity, ForwardStop};
+use crate::maneuvers::{horizontal_velocity, ForwardStop};
 use crate::params::RobotParams;
 use crate::terrain::Terrain;
 use crate::vehicle::{Effects, Simulator, Snapshot};
 
 /// Default steer rise time of the turn candidates, s (the turning maneuver's default,
 /// `TurningConfig::rise_time`).
-pub const DEFAULT_RISE_TIME: f64 = 0.2;
+pub(crate) const DEFAULT_RISE_TIME: f64 = 0.2;
 
 fn default_rise_time() -> f64 {
     DEFAULT_RISE_TIME
@@ -138,7 +138,7 @@ fn default_path_interval() -> f64 {
     0.05
 }
 fn default_dt() -> f64 {
-    crate::vehicle::sim::DEFAULT_DT
+    crate::vehicle::DEFAULT_DT
 }
 fn default_stop_speed() -> f64 {
     0.02
@@ -297,7 +297,13 @@ pub struct Prediction {
 
 /// Whether the robot's rectangular footprint (half length `hl` along the heading, half width
 /// `hw`), centred at `c` with heading `yaw`, touches the circle.
-pub fn footprint_touches(c: [f64; 2], yaw: f64, hl: f64, hw: f64, o: &CircleObstacle) -> bool {
+pub(crate) fn footprint_touches(
+    c: [f64; 2],
+    yaw: f64,
+    hl: f64,
+    hw: f64,
+    o: &CircleObstacle,
+) -> bool {
     let (s, co) = yaw.sin_cos();
     let (dx, dy) = (o.x - c[0], o.y - c[1]);
     // Obstacle centre in the footprint's axes, then the nearest point of the rectangle.
@@ -418,7 +424,7 @@ fn run_one(
 }
 
 /// Linear-interpolation quantile of sorted data (numpy's default "linear" method).
-pub fn quantile_sorted(sorted: &[f64], q: f64) -> f64 {
+pub(crate) fn quantile_sorted(sorted: &[f64], q: f64) -> f64 {
     match sorted.len() {
         0 => f64::NAN,
         1 => sorted[0],
@@ -619,7 +625,7 @@ mod tests {
             3.0,
             0.0,
             0.3,
-            crate::vehicle::sim::DEFAULT_DT,
+            crate::vehicle::DEFAULT_DT,
         )
         .unwrap();
         PredictRequest {
@@ -631,7 +637,7 @@ mod tests {
             obstacles: vec![],
             horizon,
             path_interval: 0.05,
-            dt: crate::vehicle::sim::DEFAULT_DT,
+            dt: crate::vehicle::DEFAULT_DT,
             stop_speed: 0.01,
             quantiles: [0.05, 0.95],
             keep_runs: true,
@@ -827,7 +833,7 @@ mod tests {
             3.0,
             0.0,
             0.2,
-            crate::vehicle::sim::DEFAULT_DT,
+            crate::vehicle::DEFAULT_DT,
         )
         .unwrap();
         let a = predict(&req, Some(1)).unwrap();

@@ -8,7 +8,7 @@
 //! - [`apply`]: a robot parameter set and a terrain roughness with given factor values;
 //! - [`Distribution`]: nominal, the normal of eq. 4.11 (σ = u·mean/3) truncated to physical
 //!   values, or the uniform range of the Sobol study (20 % of the mean);
-//! - [`Randomizer`]: draws all factors of one episode from a caller-owned RNG stream.
+//! - `Randomizer`: draws all factors of one episode from a caller-owned RNG stream.
 //!
 //! # What a factor value is
 //! Section 4.3 lumps parameters: "the three body center of mass coordinates" are one factor,
@@ -195,7 +195,7 @@ pub fn thesis_factors() -> &'static [Factor] {
 }
 
 /// Position of the factor called `name` in [`thesis_factors`]; the error lists the valid names.
-pub fn factor_index(name: &str) -> Result<usize> {
+pub(crate) fn factor_index(name: &str) -> Result<usize> {
     FACTORS.iter().position(|f| f.name == name).ok_or_else(|| {
         let names: Vec<&str> = FACTORS.iter().map(|f| f.name).collect();
         SimError::invalid(
@@ -298,7 +298,7 @@ impl Factor {
 }
 
 /// Nominal values of all eleven factors, in [`thesis_factors`] order.
-pub fn nominal_values(params: &RobotParams, roughness: f64) -> [f64; NUM_FACTORS] {
+pub(crate) fn nominal_values(params: &RobotParams, roughness: f64) -> [f64; NUM_FACTORS] {
     let tree = params.to_value();
     let mut out = [0.0; NUM_FACTORS];
     for (o, f) in out.iter_mut().zip(FACTORS.iter()) {
@@ -518,7 +518,7 @@ pub struct RandomizationConfig {
 
 /// Draws the factor values of one episode.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Randomizer {
+pub(crate) struct Randomizer {
     distribution: Distribution,
     active: [bool; NUM_FACTORS],
 }
@@ -535,16 +535,6 @@ impl Randomizer {
             distribution: config.distribution,
             active,
         })
-    }
-
-    /// The distribution.
-    pub fn distribution(&self) -> Distribution {
-        self.distribution
-    }
-
-    /// Which factors are randomised, in [`thesis_factors`] order.
-    pub fn active(&self) -> [bool; NUM_FACTORS] {
-        self.active
     }
 
     /// All eleven values for one episode (inactive factors at their nominal). Draws only for

@@ -10,7 +10,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::actuators::drivetrain::DriveCommand;
+use crate::actuators::DriveCommand;
 use crate::error::{Result, SimError};
 use crate::params::{
     RobotParams, STUDY_TERRAIN_AMPLITUDE, STUDY_TERRAIN_ITERATIONS, STUDY_TERRAIN_SIZE,
@@ -69,7 +69,7 @@ pub fn reference_simulator(terrain: Arc<Terrain>) -> Result<Simulator<Terrain>> 
         &RobotParams::default(),
         Effects::default(),
         terrain,
-        crate::vehicle::sim::DEFAULT_DT,
+        crate::vehicle::DEFAULT_DT,
     )?;
     sim.place(0.0, 0.0, 0.0, 3.0)?;
     sim.set_drive(DriveCommand::SpeedControl { v_des: 3.0 })?;
@@ -80,7 +80,7 @@ pub fn reference_simulator(terrain: Arc<Terrain>) -> Result<Simulator<Terrain>> 
 /// terrain that starts 1 m behind the start line.
 const LAP_TIME: f64 = 1.5;
 
-/// Step `k` of the reference workload: back to the start line every [`LAP_TIME`] of simulated
+/// Step `k` of the reference workload: back to the start line every `LAP_TIME` of simulated
 /// time (so any step count stays on the fractal ground), a slow steering sweep (0.15 rad at
 /// 2 rad/s), one integrator step.
 pub fn reference_step(sim: &mut Simulator<Terrain>, k: u64) -> Result<()> {

@@ -11,14 +11,14 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use rough_terrain_core::maneuvers::traverse::{obstacle_terrain, TRAVERSE_DT};
-use rough_terrain_core::maneuvers::turning::{path_error, TurningResult};
 use rough_terrain_core::maneuvers::{
     braking, traverse, turning, BrakingConfig, ObstacleKind, TraverseConfig, TurningConfig,
 };
+use rough_terrain_core::maneuvers::{obstacle_terrain, TRAVERSE_DT};
+use rough_terrain_core::maneuvers::{path_error, TurningResult};
 use rough_terrain_core::params::{ObstacleParams, RobotParams};
 use rough_terrain_core::terrain::{midpoint_displacement, Terrain};
-use rough_terrain_core::vehicle::sim::DEFAULT_DT;
+use rough_terrain_core::vehicle::DEFAULT_DT;
 use rough_terrain_core::vehicle::{ContactUpdate, Effects, Integrator};
 
 fn stopping_distance(

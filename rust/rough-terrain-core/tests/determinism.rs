@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use rough_terrain_core::actuators::drivetrain::DriveCommand;
+use rough_terrain_core::actuators::DriveCommand;
 use rough_terrain_core::batch::{run_batch, run_case, Case, ManeuverSpec, TerrainSpec};
 use rough_terrain_core::maneuvers::{BrakingConfig, TurningConfig};
 use rough_terrain_core::params::RobotParams;

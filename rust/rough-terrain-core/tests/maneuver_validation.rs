@@ -3,8 +3,8 @@
 
 use std::sync::Arc;
 
-use rough_terrain_core::actuators::drivetrain::DriveCommand;
-use rough_terrain_core::actuators::steering::kinematic_turn_radius;
+use rough_terrain_core::actuators::kinematic_turn_radius;
+use rough_terrain_core::actuators::DriveCommand;
 use rough_terrain_core::maneuvers::{braking, BrakingConfig};
 use rough_terrain_core::params::RobotParams;
 use rough_terrain_core::terrain::{midpoint_displacement, Terrain};

@@ -4,16 +4,16 @@
 use std::sync::Arc;
 
 use nalgebra::{UnitQuaternion, Vector3};
-use rough_terrain_core::actuators::drivetrain::DriveCommand;
+use rough_terrain_core::actuators::DriveCommand;
 use rough_terrain_core::closed_form::static_equilibrium;
 use rough_terrain_core::params::{RobotParams, GRAVITY};
 use rough_terrain_core::terrain::Terrain;
-use rough_terrain_core::vehicle::dynamics::mechanical_energy;
-use rough_terrain_core::vehicle::sim::DEFAULT_DT;
+use rough_terrain_core::vehicle::mechanical_energy;
 use rough_terrain_core::vehicle::state::{
     OMEGA, POS, QUAT, SPIN_RATE, SUSP, SUSP_RATE, VEL, WHEELS,
 };
-use rough_terrain_core::vehicle::wheel::ContactScratch;
+use rough_terrain_core::vehicle::ContactScratch;
+use rough_terrain_core::vehicle::DEFAULT_DT;
 use rough_terrain_core::vehicle::{Effects, Integrator, Simulator, State};
 
 fn flat_sim(effects: Effects, dt: f64) -> Simulator<Terrain> {

@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use rough_terrain_core::maneuvers::traverse::obstacle_terrain;
+use rough_terrain_core::maneuvers::obstacle_terrain;
 use rough_terrain_core::maneuvers::{traverse, FailureCause, ObstacleKind, TraverseConfig};
 use rough_terrain_core::params::{ObstacleParams, RobotParams, GRAVITY};
 use rough_terrain_core::vehicle::Effects;

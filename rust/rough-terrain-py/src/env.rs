@@ -7,7 +7,7 @@ use numpy::PyReadwriteArray2;
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rough_terrain_core::env::task::{EndReason, NUM_TERMS, REWARD_TERMS};
+use rough_terrain_core::env::{EndReason, NUM_TERMS, REWARD_TERMS};
 use rough_terrain_core::env::{
     Env, EnvConfig, EpisodeStatus, RenderState, ResetOptions, TaskKind, VectorBuffers, VectorEnv,
 };

@@ -17,7 +17,7 @@ mod tire;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("DEFAULT_DT", rough_terrain_core::vehicle::sim::DEFAULT_DT)?;
+    m.add("DEFAULT_DT", rough_terrain_core::vehicle::DEFAULT_DT)?;
     analysis::register(m)?;
     env::register(m)?;
     errors::register(m)?;

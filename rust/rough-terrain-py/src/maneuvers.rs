@@ -7,8 +7,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rough_terrain_core::batch::{run_batch, run_case, Case, CaseResult};
 use rough_terrain_core::error::parse_json;
-use rough_terrain_core::maneuvers::history::CHANNELS;
 use rough_terrain_core::maneuvers::History;
+use rough_terrain_core::maneuvers::CHANNELS;
 
 use crate::errors::{bad_argument, to_py, IntoPyResult};
 

@@ -457,7 +457,7 @@ fn estimate_fractal_dimension<'py>(
 ) -> PyResult<EstimateTuple<'py>> {
     let hf = heightfield_from_array(&heights, spacing, (0.0, 0.0))?;
     let est = match lags {
-        Some(l) => terrain::estimate::estimate_fractal_dimension_with_lags(&hf, &l),
+        Some(l) => terrain::estimate_fractal_dimension_with_lags(&hf, &l),
         None => terrain::estimate_fractal_dimension(&hf),
     }
     .py()?;

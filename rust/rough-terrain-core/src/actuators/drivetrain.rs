@@ -61,6 +61,7 @@ pub fn motor_torque_limits(omega: f64, params: &DriveParams) -> [f64; 2] {
 /// u = τ/τ_stall + ω/ω₀, clipped to [-1, 1]. When the demand is out of reach the clipped
 /// throttle gives the nearest torque the motor can deliver.
 #[inline]
+#[cfg(test)]
 pub fn throttle_for_torque(torque: f64, omega: f64, params: &DriveParams) -> f64 {
     (torque / params.stall_torque + omega / params.no_load_speed).clamp(-1.0, 1.0)
 }
@@ -156,17 +157,17 @@ pub fn lock_brake_torque(omega: f64, lead: &SpinLead, params: &DriveParams) -> f
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum DriveCommand {
     /// Normalised throttle u ∈ [-1, 1] to the ESC (the experiments' "set position of the
-    /// control trigger", section 3.3), through the motor curve [`motor_torque`] and the open
+    /// control trigger", section 3.3), through the motor curve `motor_torque` and the open
     /// differential.
     Throttle(f64),
     /// The eq. 3.2 speed controller with target speed `v_des`, m/s, limited by the motor curve
-    /// ([`speed_control_torque`]) and split by the differential. Used by the validation runs
+    /// (`speed_control_torque`) and split by the differential. Used by the validation runs
     /// (section 3.4) and the turning maneuver (section 4.2.2).
     SpeedControl {
         /// Desired forward speed of the vehicle, m/s.
         v_des: f64,
     },
-    /// Both rear wheels braked to a lock by [`lock_brake_torque`], each on its own spin rate
+    /// Both rear wheels braked to a lock by `lock_brake_torque`, each on its own spin rate
     /// (the emergency-braking maneuver, section 4.2.1). The motor is idle.
     LockRear,
     /// A total torque demand at the differential, N·m (an ideal torque-controlled ESC),

@@ -15,6 +15,7 @@ use crate::params::{GeometryParams, SteeringParams};
 
 /// Road-wheel steer angles of the two front wheels, rad, positive to the left.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg(test)]
 pub struct FrontWheelAngles {
     /// Steer angle of the front left wheel, rad.
     pub left: f64,
@@ -38,6 +39,7 @@ pub struct FrontWheelAngles {
 ///
 /// For a left turn (δ > 0) the left wheel is the inner one and steers more.
 #[inline]
+#[cfg(test)]
 pub fn ackermann_angles(delta: f64, geometry: &GeometryParams) -> FrontWheelAngles {
     let l = geometry.wheelbase;
     let half_track = 0.5 * geometry.track;
@@ -73,6 +75,7 @@ pub fn ackermann_direction_cosines(delta: f64, geometry: &GeometryParams) -> ([f
 /// Kinematic (zero-slip) path curvature of the rear-axle midpoint, 1/m: κ = tan δ / L.
 /// Positive for a left turn; 0 for δ = 0. Domain: |δ| < π/2.
 #[inline]
+#[cfg(test)]
 pub fn kinematic_curvature(delta: f64, geometry: &GeometryParams) -> f64 {
     delta.tan() / geometry.wheelbase
 }
@@ -130,6 +133,7 @@ pub fn servo_rate(angle: f64, command: f64, params: &SteeringParams) -> f64 {
 /// e(t) = sign(e₀) τ r exp(-(t - t₁)/τ). If |e₀| ≤ τ r from the start, e(t) = e₀ exp(-t/τ).
 /// Useful when the servo is stepped apart from the vehicle's integrator (e.g. at a coarse
 /// control rate) and as the reference for tests.
+#[cfg(test)]
 pub fn servo_step_exact(angle: f64, command: f64, dt: f64, params: &SteeringParams) -> f64 {
     let target = clip_steer_command(command, params);
     let tau = params.servo_time_constant;
@@ -161,6 +165,7 @@ fn smooth_unit_step(t: f64, t0: f64, rise: f64) -> f64 {
 
 /// Derivative of [`smooth_unit_step`] with respect to t, 1/s (0 for a sharp step).
 #[inline]
+#[cfg(test)]
 fn smooth_unit_step_rate(t: f64, t0: f64, rise: f64) -> f64 {
     if rise <= 0.0 {
         return 0.0;
@@ -204,6 +209,7 @@ pub fn step_steer_command(
 
 /// Time derivative of [`step_steer_command`], rad/s (same arguments).
 #[inline]
+#[cfg(test)]
 pub fn step_steer_command_rate(
     t: f64,
     theta_max: f64,

@@ -373,7 +373,7 @@ impl Default for TerminationConfig {
 
 /// Physics step of the obstacle tasks (bump, ramp, ditch), s. The wheels strike the
 /// obstacles' sharp edges, which the fractal ground's default step
-/// ([`crate::vehicle::sim::DEFAULT_DT`]) resolves less well: the filtered peak acceleration at
+/// ([`crate::vehicle::DEFAULT_DT`]) resolves less well: the filtered peak acceleration at
 /// the validation bump (2.9 m/s), which the impact reward term reads, is 53.2 m/s² at 2 ms,
 /// 55.6 at 1 ms and 59.8 at the converged 0.25 ms of the traverse maneuver
 /// (`maneuvers::traverse::TRAVERSE_DT`). At 1 ms the tasks reproduce Table 3.2's outcomes
@@ -391,7 +391,7 @@ pub struct EnvConfig {
     /// Physics step, s; `1 / (control_hz · physics_dt)` must be an integer (the substeps).
     pub physics_dt: f64,
     /// Integration scheme of the physics: the default on fractal ground, the midpoint rule for
-    /// the obstacle tasks (see [`OBSTACLE_PHYSICS_DT`]).
+    /// the obstacle tasks (see `OBSTACLE_PHYSICS_DT`).
     pub integrator: Integrator,
     /// Episode time limit after the hand-over (truncation), s.
     pub time_limit: f64,
@@ -431,7 +431,7 @@ impl EnvConfig {
         let mut c = Self {
             task,
             control_hz: 50.0,
-            physics_dt: crate::vehicle::sim::DEFAULT_DT,
+            physics_dt: crate::vehicle::DEFAULT_DT,
             integrator: Integrator::default(),
             time_limit: 5.0,
             settle_time: 0.1,
@@ -781,7 +781,7 @@ mod tests {
             let c = EnvConfig::for_task(task);
             c.validate().unwrap();
             let dt = match task {
-                TaskKind::Braking | TaskKind::Turning => crate::vehicle::sim::DEFAULT_DT,
+                TaskKind::Braking | TaskKind::Turning => crate::vehicle::DEFAULT_DT,
                 _ => OBSTACLE_PHYSICS_DT,
             };
             assert_eq!(c.physics_dt, dt);
@@ -802,7 +802,7 @@ mod tests {
         assert_eq!(c.params.tire.stiffness, d.params.tire.stiffness);
         assert_eq!(
             c.substeps() as f64,
-            (0.04 / crate::vehicle::sim::DEFAULT_DT).round()
+            (0.04 / crate::vehicle::DEFAULT_DT).round()
         );
         assert_eq!(c.rewards, d.rewards);
     }

@@ -38,13 +38,13 @@ use super::task::{
     TERM_FAILURE, TERM_HAZARD, TERM_IMPACT, TERM_PROGRESS, TERM_SPEED, TERM_SUCCESS, TERM_TIME,
     TERM_TRACKING,
 };
-use crate::actuators::drivetrain::DriveCommand;
-use crate::actuators::steering::steer_command_from_normalized;
+use crate::actuators::steer_command_from_normalized;
+use crate::actuators::DriveCommand;
 use crate::error::{Result, SimError};
 use crate::numerics::{uniform_in, unit_uniform, wrap_angle};
 use crate::params::{RobotParams, GRAVITY};
 use crate::randomization::{apply, factor_index, Randomizer, TerrainMode, NUM_FACTORS};
-use crate::sensors::accelerometer::{Accelerometer, AccelerometerConfig};
+use crate::sensors::{Accelerometer, AccelerometerConfig};
 use crate::terrain::{midpoint_displacement_in, Heightfield, Obstacle, Surface, Terrain};
 use crate::vehicle::state::{OMEGA, SPIN_RATE, STEER, SUSP, VEL, WHEELS};
 use crate::vehicle::Simulator;
@@ -238,7 +238,7 @@ impl Env {
     }
 
     /// The nominal turn for `speed` (Turning), from the shared cache.
-    pub fn nominal_turn(&self, speed: f64) -> Result<Arc<NominalTurn>> {
+    pub(crate) fn nominal_turn(&self, speed: f64) -> Result<Arc<NominalTurn>> {
         let c = &self.config;
         let s = &c.task_settings;
         self.nominals.get(

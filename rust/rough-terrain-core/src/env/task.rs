@@ -5,8 +5,8 @@ use std::sync::{Arc, Mutex};
 
 use serde::{Deserialize, Serialize};
 
-use crate::actuators::drivetrain::DriveCommand;
-use crate::actuators::steering::step_steer_command;
+use crate::actuators::step_steer_command;
+use crate::actuators::DriveCommand;
 use crate::error::{Result, SimError};
 use crate::numerics::wrap_angle;
 use crate::params::RobotParams;
@@ -265,6 +265,7 @@ impl NominalTurn {
     }
 
     /// Length of the nominal path, m.
+    #[cfg(test)]
     pub fn length(&self) -> f64 {
         self.x
             .windows(2)
@@ -379,7 +380,7 @@ impl NominalCache {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::actuators::steering::kinematic_turn_radius;
+    use crate::actuators::kinematic_turn_radius;
     use crate::maneuvers::TurningConfig;
 
     /// Area of the footprint polygon clipped to the rectangle (Sutherland-Hodgman): an

@@ -489,7 +489,7 @@ fn open_loop_nominal_command_completes_the_turn_both_ways() {
         let end = loop {
             // The command at the middle of the control period, held over it.
             let t = (k as f64 + 0.5) * dt;
-            let delta = crate::actuators::steering::step_steer_command(
+            let delta = crate::actuators::step_steer_command(
                 t,
                 ts.theta_max,
                 0.0,

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::actuators::drivetrain::DriveCommand;
+use crate::actuators::DriveCommand;
 use crate::error::{check_finite, check_positive, Result};
 use crate::maneuvers::history::History;
 use crate::params::RobotParams;
@@ -53,7 +53,7 @@ impl Default for BrakingConfig {
             settle_time: 0.3,
             stop_speed: 0.01,
             max_time: 10.0,
-            dt: crate::vehicle::sim::DEFAULT_DT,
+            dt: crate::vehicle::DEFAULT_DT,
             integrator: Integrator::default(),
             contact_update: ContactUpdate::default(),
             record_every: 0,

@@ -5,14 +5,17 @@
 //! and returns metrics plus time histories. Each is a pure function of its inputs: the same
 //! inputs give the same bits, on any thread.
 
-pub mod braking;
-pub mod history;
-pub mod traverse;
-pub mod turning;
+mod braking;
+mod history;
+mod traverse;
+mod turning;
 
 pub use braking::{braking, BrakingConfig, BrakingResult};
-pub use history::History;
+pub use history::{History, CHANNELS};
 pub use traverse::{
-    traverse, DriveMode, FailureCause, ObstacleKind, TraverseConfig, TraverseResult,
+    obstacle_terrain, traverse, DriveMode, FailureCause, ObstacleKind, TraverseConfig,
+    TraverseResult, TRAVERSE_DT,
 };
 pub use turning::{path_error, turning, TurningConfig, TurningResult};
+
+pub(crate) use braking::{horizontal_velocity, ForwardStop};

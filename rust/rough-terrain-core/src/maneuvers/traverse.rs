@@ -9,12 +9,12 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::actuators::drivetrain::DriveCommand;
+use crate::actuators::DriveCommand;
 use crate::error::{check_positive, Result};
 use crate::maneuvers::history::History;
 use crate::params::{ObstacleParams, RobotParams};
-use crate::sensors::accelerometer::{Accelerometer, AccelerometerConfig};
-use crate::terrain::obstacles::{Obstacle, Terrain};
+use crate::sensors::{Accelerometer, AccelerometerConfig};
+use crate::terrain::{Obstacle, Terrain};
 use crate::vehicle::state::{FL, FR, RL};
 use crate::vehicle::{ContactUpdate, Effects, Integrator, Simulator};
 

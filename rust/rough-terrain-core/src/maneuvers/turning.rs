@@ -7,8 +7,8 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::actuators::drivetrain::DriveCommand;
-use crate::actuators::steering::step_steer_command;
+use crate::actuators::step_steer_command;
+use crate::actuators::DriveCommand;
 use crate::error::{check_finite, check_positive, Result, SimError};
 use crate::maneuvers::history::History;
 use crate::numerics::wrap_angle;
@@ -63,7 +63,7 @@ impl Default for TurningConfig {
             rise_time: 0.2,
             hold_time: 1.2,
             samples: 200,
-            dt: crate::vehicle::sim::DEFAULT_DT,
+            dt: crate::vehicle::DEFAULT_DT,
             integrator: Integrator::default(),
             contact_update: ContactUpdate::default(),
             record_every: 0,

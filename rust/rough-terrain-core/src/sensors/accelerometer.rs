@@ -96,12 +96,6 @@ impl ButterworthLowPass2 {
         })
     }
 
-    /// The coefficients `([b0, b1, b2], [a1, a2])` of
-    /// y_n = b0 x_n + b1 x_{n-1} + b2 x_{n-2} - a1 y_{n-1} - a2 y_{n-2}.
-    pub fn coefficients(&self) -> ([f64; 3], [f64; 2]) {
-        ([self.b0, self.b1, self.b2], [self.a1, self.a2])
-    }
-
     /// Sets the state to the steady state of a constant input `value` (the output is then
     /// `value` too), so a filter started on a resting robot has no start-up transient.
     pub fn reset(&mut self, value: f64) {
@@ -146,6 +140,7 @@ impl AccelerometerConfig {
         quantisation: true,
     };
     /// Every stage off: an ideal sampled channel.
+    #[cfg(test)]
     pub const IDEAL: Self = Self {
         filter: false,
         noise: false,
@@ -355,33 +350,27 @@ impl Accelerometer {
     }
 
     /// The sensor's clock, s: steps taken times dt.
+    #[cfg(test)]
     pub fn time(&self) -> f64 {
         self.steps as f64 * self.dt
     }
 
     /// The physics step the chain was built for, s.
+    #[cfg(test)]
     pub fn dt(&self) -> f64 {
         self.dt
     }
 
-    /// The stages that are on.
-    pub fn config(&self) -> AccelerometerConfig {
-        self.config
-    }
-
-    /// The interval between samples, s.
-    pub fn sample_period(&self) -> f64 {
-        1.0 / self.sample_rate_hz
-    }
-
     /// One converter count in m/s²: span / 2^bits / sensitivity · g (5/4096/0.5 g = 0.0240
     /// m/s² at the defaults).
+    #[cfg(test)]
     pub fn count_step(&self) -> f64 {
         self.lsb_v / self.volts_per_ms2
     }
 
     /// Largest reading magnitude with saturation on, m/s²: the clip level before quantisation
     /// (range_g · g when the range fits the converter's span).
+    #[cfg(test)]
     pub fn full_scale(&self) -> f64 {
         (self.clip_v[1] - self.zero_v).min(self.zero_v - self.clip_v[0]) / self.volts_per_ms2
     }

@@ -118,7 +118,7 @@ impl Default for WheelProbe {
 
 impl WheelProbe {
     /// A probe with `slices` sections across the width: odd, at least 3 (so that both edges and
-    /// the middle are sampled), at most [`MAX_SLICES`] (what [`PatchFeatures`] holds).
+    /// the middle are sampled), at most `MAX_SLICES` (what `PatchFeatures` holds).
     pub fn new(slices: usize) -> Result<Self> {
         if slices < 3 || slices % 2 == 0 || slices > MAX_SLICES {
             return Err(SimError::invalid(

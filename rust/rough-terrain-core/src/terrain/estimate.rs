@@ -61,7 +61,7 @@ pub fn structure_function(hf: &Heightfield, lag: usize) -> f64 {
     sum / count as f64
 }
 
-/// Estimates D over [`default_lags`].
+/// Estimates D over `default_lags`.
 pub fn estimate_fractal_dimension(hf: &Heightfield) -> Result<FractalEstimate> {
     estimate_fractal_dimension_with_lags(hf, &default_lags(hf.nx(), hf.ny()))
 }

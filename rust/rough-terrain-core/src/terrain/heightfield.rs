@@ -237,7 +237,7 @@ impl Heightfield {
     }
 
     /// The same heightfield with another section tolerance (m, > 0; see
-    /// [`DEFAULT_SECTION_TOLERANCE`]).
+    /// `DEFAULT_SECTION_TOLERANCE`).
     pub fn with_section_tolerance(mut self, tolerance: f64) -> Result<Self> {
         check_positive("section_tolerance", tolerance)?;
         self.section_tolerance = tolerance;
@@ -790,7 +790,7 @@ impl Heightfield {
 }
 
 impl Surface for Heightfield {
-    /// None: its creases are edges of the contact's replay ([`super::contact`]).
+    /// None: its creases are edges of the contact's replay (`super::contact`).
     #[inline]
     fn sharp_features_within(&self, _x: f64, _y: f64, _reach: f64) -> bool {
         false

@@ -81,7 +81,7 @@ fn draws(rng: &mut ChaCha8Rng, range: f64, bytes: &mut [u8], out: &mut [f64]) {
 /// size/2^N, origin (0, 0). `amplitude` is σ, the full width of the first pass's noise (m).
 ///
 /// Errors name the field and value: `fractal_dimension` outside (2, 3), `size` not > 0,
-/// `amplitude` < 0, `iterations` over [`MAX_ITERATIONS`].
+/// `amplitude` < 0, `iterations` over `MAX_ITERATIONS`.
 pub fn midpoint_displacement(
     iterations: u32,
     fractal_dimension: f64,

@@ -3,15 +3,15 @@
 //!
 //! World frame: x, y horizontal, z up, metres.
 //!
-//! - [`heightfield`]: a regular grid with bilinear interpolation ([`Heightfield`]); outside the
+//! - `heightfield`: a regular grid with bilinear interpolation ([`Heightfield`]); outside the
 //!   grid the edge heights extend outward.
-//! - [`midpoint`]: the thesis's fractal midpoint displacement (eqs. 2.1-2.4) and its
+//! - `midpoint`: the thesis's fractal midpoint displacement (eqs. 2.1-2.4) and its
 //!   conditioning on sparse measured heights ([`densify`]), with the measured bias of its D.
-//! - [`spectral`]: fractional Brownian surfaces by Fourier filtering, D exact by construction.
-//! - [`estimate`]: the variogram estimator of D.
-//! - [`obstacles`]: the validation obstacles (bump, ramp, ditch) on flat or fractal ground
+//! - `spectral`: fractional Brownian surfaces by Fourier filtering, D exact by construction.
+//! - `estimate`: the variogram estimator of D.
+//! - `obstacles`: the validation obstacles (bump, ramp, ditch) on flat or fractal ground
 //!   ([`Terrain`]), with exact vertical walls.
-//! - [`contact`]: a wheel of radius r and width w against any [`Surface`] ([`WheelProbe`]):
+//! - `contact`: a wheel of radius r and width w against any [`Surface`] ([`WheelProbe`]):
 //!   the contact patch of parallel slices, each a spring of a share of the tire stiffness.
 //!
 //! Vertical sections are what the contact works on. [`Surface::section`] cuts one into a
@@ -23,21 +23,25 @@
 /// The vector type of the contact API (re-exported so that users need not depend on nalgebra).
 pub use nalgebra::Vector3;
 
-pub mod contact;
-pub mod estimate;
-pub mod heightfield;
-pub mod midpoint;
+mod contact;
+mod estimate;
+mod heightfield;
+mod midpoint;
 mod nearest;
-pub mod obstacles;
+mod obstacles;
 mod section;
-pub mod spectral;
+mod spectral;
 
 pub use contact::{WheelContact, WheelProbe};
-pub use estimate::{estimate_fractal_dimension, FractalEstimate};
-pub use heightfield::{GridStorage, Heightfield, DEFAULT_SECTION_TOLERANCE};
-pub use midpoint::{densify, densify_in, midpoint_displacement, midpoint_displacement_in};
+pub use estimate::{
+    estimate_fractal_dimension, estimate_fractal_dimension_with_lags, FractalEstimate,
+};
+pub use heightfield::{GridStorage, Heightfield};
+pub use midpoint::{densify, midpoint_displacement, midpoint_displacement_in};
 pub use obstacles::{Ground, Obstacle, ObstacleShape, Terrain};
 pub use spectral::spectral_surface;
+
+pub(crate) use contact::PatchFeatures;
 
 /// A rigid surface z = f(x, y) that wheels and the chassis touch.
 ///

@@ -5,12 +5,12 @@
 //! ... taken to be those of an automobile tire", and models vertical stiffness and damping as a
 //! linear spring-damper (that part belongs to the vehicle model). This module implements:
 //!
-//! - [`coefficients`]: the PAC2002 (MF 5.2) coefficient set [`Pac2002`], the published sedan
+//! - `coefficients`: the PAC2002 (MF 5.2) coefficient set [`Pac2002`], the published sedan
 //!   set and its similarity scaling to the robot ([`Pac2002::scaled_to_robot`]);
-//! - [`tir`]: reading and writing ADAMS/TNO `.tir` property files;
-//! - [`magic_formula`]: the steady-state evaluator [`MagicFormula`] (pure and combined slip,
+//! - `tir`: reading and writing ADAMS/TNO `.tir` property files;
+//! - `magic_formula`: the steady-state evaluator [`MagicFormula`] (pure and combined slip,
 //!   Fx, Fy, Mz, ISO-W signs);
-//! - [`transient`]: relaxation-length slip states and the low-speed treatment that carry the
+//! - `transient`: relaxation-length slip states and the low-speed treatment that carry the
 //!   forces continuously through zero speed.
 //!
 //! # Use from the vehicle model, per wheel and per substep
@@ -36,14 +36,14 @@
 //! The steady-state evaluator alone is [`MagicFormula::forces`] (or [`MagicFormula::evaluate`]
 //! for reverse rolling and slip given as tan α).
 
-pub mod coefficients;
-pub mod magic_formula;
+mod coefficients;
+mod magic_formula;
 #[cfg(test)]
 mod reference;
-pub mod tir;
-pub mod transient;
+mod tir;
+mod transient;
 
 pub use coefficients::Pac2002;
-pub use magic_formula::{MagicFormula, SlipInput, TireForces, EPSILON};
+pub use magic_formula::{MagicFormula, SlipInput, TireForces};
 pub use tir::{load_tir, parse_tir, save_tir, to_tir_string};
 pub use transient::{ContactVelocity, RelaxationLengths, SlipState, TransientParams};

@@ -49,7 +49,7 @@ use std::ops::SubAssign;
 
 use nalgebra::{Cholesky, Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
-use crate::actuators::drivetrain::{rear_wheel_torques, DriveCommand, SpinLead};
+use crate::actuators::{rear_wheel_torques, DriveCommand, SpinLead};
 use crate::numerics::unresolved_slope;
 use crate::params::GRAVITY;
 use crate::sensors::specific_force_at_point;

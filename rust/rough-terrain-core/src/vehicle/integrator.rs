@@ -69,7 +69,7 @@ use crate::vehicle::wheel::{chassis_may_touch, ContactPass, ContactScratch, Cont
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
     /// Two-step Adams-Bashforth while every wheel rolls forward faster than
-    /// [`AB2_MIN_SPEED`] times the tire's VXLOW (second order, one derivative evaluation per
+    /// `AB2_MIN_SPEED` times the tire's VXLOW (second order, one derivative evaluation per
     /// step: the previous step's derivative is kept), the midpoint rule otherwise (module docs).
     #[default]
     AdamsBashforth2,

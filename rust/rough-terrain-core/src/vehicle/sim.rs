@@ -10,7 +10,7 @@ use std::sync::Arc;
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::actuators::drivetrain::DriveCommand;
+use crate::actuators::DriveCommand;
 use crate::error::{check_positive, Result, SimError};
 use crate::params::RobotParams;
 use crate::terrain::Surface;

@@ -5,9 +5,9 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::actuators::steering::{ackermann_direction_cosines, servo_rate};
+use crate::actuators::{ackermann_direction_cosines, servo_rate};
 use crate::numerics::fastmath;
-use crate::terrain::contact::{PatchFeatures, WheelProbe};
+use crate::terrain::{PatchFeatures, WheelProbe};
 use crate::terrain::{Surface, WheelContact};
 use crate::tire::{ContactVelocity, SlipState};
 use crate::vehicle::model::{damping_ramp, VehicleModel};
@@ -45,7 +45,7 @@ pub struct ContactScratch {
     /// Probe for the wheels and the chassis points (owns its section buffer).
     pub probe: WheelProbe,
     /// The chassis points that may touch the terrain during the current step (a bit mask);
-    /// set once per step by [`chassis_may_touch`], so the step's stages skip the points well
+    /// set once per step by `chassis_may_touch`, so the step's stages skip the points well
     /// clear of the ground.
     pub chassis_near: u32,
     /// How often the integrator searches the wheel contacts.
