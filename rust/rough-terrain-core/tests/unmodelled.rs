@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use rough_terrain_core::actuators::drivetrain::DriveCommand;
+use rough_terrain_core::actuators::DriveCommand;
 use rough_terrain_core::params::RobotParams;
 use rough_terrain_core::terrain::Terrain;
 use rough_terrain_core::unmodelled::{registry, UnmodelledParams};

@@ -11,12 +11,12 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::randomization::{RandomizationConfig, Randomizer, NOMINAL_ROUGHNESS};
 use crate::error::{
     check_finite, check_non_negative, check_open_interval, check_positive, Result, SimError,
 };
 use crate::params::{ObstacleParams, RobotParams};
 use crate::params::{STUDY_TERRAIN_AMPLITUDE, STUDY_TERRAIN_ITERATIONS, STUDY_TERRAIN_SIZE};
+use crate::randomization::{factor_index, RandomizationConfig, Randomizer, NOMINAL_ROUGHNESS};
 use crate::vehicle::{Effects, Integrator};
 
 /// The tasks.
@@ -90,7 +90,7 @@ pub enum GroundKind {
 pub struct TerrainConfig {
     /// Flat or fractal ground.
     pub ground: GroundKind,
-    /// Nominal fractal dimension D, in (2, 3) (see `randomization::NOMINAL_ROUGHNESS`).
+    /// Nominal fractal dimension D, in (2, 3) (see `crate::randomization::NOMINAL_ROUGHNESS`).
     pub roughness: f64,
     /// Midpoint-displacement passes N: (2^N + 1)² points (at most 10).
     pub iterations: u32,
@@ -373,7 +373,7 @@ impl Default for TerminationConfig {
 
 /// Physics step of the obstacle tasks (bump, ramp, ditch), s. The wheels strike the
 /// obstacles' sharp edges, which the fractal ground's default step
-/// ([`crate::vehicle::sim::DEFAULT_DT`]) resolves less well: the filtered peak acceleration at
+/// ([`crate::vehicle::DEFAULT_DT`]) resolves less well: the filtered peak acceleration at
 /// the validation bump (2.9 m/s), which the impact reward term reads, is 53.2 m/s² at 2 ms,
 /// 55.6 at 1 ms and 59.8 at the converged 0.25 ms of the traverse maneuver
 /// (`maneuvers::traverse::TRAVERSE_DT`). At 1 ms the tasks reproduce Table 3.2's outcomes
@@ -391,7 +391,7 @@ pub struct EnvConfig {
     /// Physics step, s; `1 / (control_hz · physics_dt)` must be an integer (the substeps).
     pub physics_dt: f64,
     /// Integration scheme of the physics: the default on fractal ground, the midpoint rule for
-    /// the obstacle tasks (see [`OBSTACLE_PHYSICS_DT`]).
+    /// the obstacle tasks (see `OBSTACLE_PHYSICS_DT`).
     pub integrator: Integrator,
     /// Episode time limit after the hand-over (truncation), s.
     pub time_limit: f64,
@@ -431,7 +431,7 @@ impl EnvConfig {
         let mut c = Self {
             task,
             control_hz: 50.0,
-            physics_dt: crate::vehicle::sim::DEFAULT_DT,
+            physics_dt: crate::vehicle::DEFAULT_DT,
             integrator: Integrator::default(),
             time_limit: 5.0,
             settle_time: 0.1,
@@ -708,7 +708,7 @@ pub struct ResetOptions {
     pub speed: Option<f64>,
     /// Terrain roughness D (overrides the randomised value).
     pub roughness: Option<f64>,
-    /// Factor values by name (`randomization::thesis_factors`), overriding the sampled ones.
+    /// Factor values by name (`crate::randomization::thesis_factors`), overriding the sampled ones.
     pub factors: BTreeMap<String, f64>,
     /// Robot parameters by dotted name, applied last (`RobotParams::set`).
     pub params: BTreeMap<String, Value>,
@@ -749,7 +749,7 @@ impl ResetOptions {
         }
         for (k, v) in &self.factors {
             check_finite(&format!("options.factors.{k}"), *v)?;
-            super::randomization::factor_index(k)?;
+            factor_index(k)?;
         }
         if let Some(v) = self.obstacle_range {
             check_finite("options.obstacle_range", v)?;
@@ -781,7 +781,7 @@ mod tests {
             let c = EnvConfig::for_task(task);
             c.validate().unwrap();
             let dt = match task {
-                TaskKind::Braking | TaskKind::Turning => crate::vehicle::sim::DEFAULT_DT,
+                TaskKind::Braking | TaskKind::Turning => crate::vehicle::DEFAULT_DT,
                 _ => OBSTACLE_PHYSICS_DT,
             };
             assert_eq!(c.physics_dt, dt);
@@ -802,7 +802,7 @@ mod tests {
         assert_eq!(c.params.tire.stiffness, d.params.tire.stiffness);
         assert_eq!(
             c.substeps() as f64,
-            (0.04 / crate::vehicle::sim::DEFAULT_DT).round()
+            (0.04 / crate::vehicle::DEFAULT_DT).round()
         );
         assert_eq!(c.rewards, d.rewards);
     }

@@ -6,11 +6,11 @@ use rand_chacha::ChaCha8Rng;
 
 use super::config::*;
 use super::observation::{SCAN_OFFSET, TASK_OFFSET};
-use super::randomization::{Distribution, RandomizationConfig, TerrainMode, NUM_FACTORS};
 use super::task::NUM_TERMS;
 use super::*;
 use crate::closed_form::BrakingCase;
 use crate::params::GRAVITY;
+use crate::randomization::{Distribution, RandomizationConfig, TerrainMode, NUM_FACTORS};
 use crate::terrain::Surface;
 
 /// A reproducible action stream in [-1.2, 1.2]² (so that clipping is exercised).
@@ -489,7 +489,7 @@ fn open_loop_nominal_command_completes_the_turn_both_ways() {
         let end = loop {
             // The command at the middle of the control period, held over it.
             let t = (k as f64 + 0.5) * dt;
-            let delta = crate::actuators::steering::step_steer_command(
+            let delta = crate::actuators::step_steer_command(
                 t,
                 ts.theta_max,
                 0.0,

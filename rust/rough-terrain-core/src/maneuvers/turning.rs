@@ -7,10 +7,11 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::actuators::drivetrain::DriveCommand;
-use crate::actuators::steering::step_steer_command;
+use crate::actuators::step_steer_command;
+use crate::actuators::DriveCommand;
 use crate::error::{check_finite, check_positive, Result, SimError};
 use crate::maneuvers::history::History;
+use crate::numerics::wrap_angle;
 use crate::params::RobotParams;
 use crate::terrain::Surface;
 use crate::vehicle::{ContactUpdate, Effects, Integrator, Simulator};
@@ -62,7 +63,7 @@ impl Default for TurningConfig {
             rise_time: 0.2,
             hold_time: 1.2,
             samples: 200,
-            dt: crate::vehicle::sim::DEFAULT_DT,
+            dt: crate::vehicle::DEFAULT_DT,
             integrator: Integrator::default(),
             contact_update: ContactUpdate::default(),
             record_every: 0,
@@ -157,9 +158,7 @@ pub fn turning<S: Surface + ?Sized>(
         rollover |=
             roll.abs() > std::f64::consts::FRAC_PI_2 || pitch.abs() > std::f64::consts::FRAC_PI_2;
         // Unwrap the yaw so that heading changes beyond ±π are counted.
-        let mut d = yaw - yaw_prev;
-        d -= (d / std::f64::consts::TAU).round() * std::f64::consts::TAU;
-        heading += d;
+        heading += wrap_angle(yaw - yaw_prev);
         yaw_prev = yaw;
     }
     Ok(TurningResult {

@@ -8,7 +8,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::actuators::drivetrain::DriveEffects;
+use crate::actuators::DriveEffects;
 use crate::error::Result;
 use crate::params::{RobotParams, GRAVITY};
 use crate::tire::MagicFormula;
@@ -107,7 +107,7 @@ pub struct VehicleModel {
     /// The Magic Formula tire scaled to the robot (nominal load, radius, friction).
     pub tire: MagicFormula,
     /// The drive's unmodelled effects (all zero: the nominal drive).
-    pub drive_effects: DriveEffects,
+    pub(crate) drive_effects: DriveEffects,
     /// Where the accelerometer's specific force is taken, body axes relative to the CG, m:
     /// `accelerometer.mount` plus the unmodelled lever arm.
     pub accel_mount: [f64; 3],
