@@ -91,7 +91,7 @@ def _params_tree(params: Params | None, overrides: Mapping[str, Any] | None) -> 
 
 
 def case(
-    maneuver: Literal["braking", "turning", "traverse"],
+    maneuver: Literal["braking", "turning", "traverse", "field_trial"],
     config: Mapping[str, Any] | None = None,
     *,
     params: Params | None = None,
@@ -102,7 +102,8 @@ def case(
     """One simulation case as JSON text, the format :func:`run_batch` takes.
 
     ``config`` holds the maneuver's settings (see the core's ``BrakingConfig``,
-    ``TurningConfig`` and ``TraverseConfig``); unknown keys raise an error naming them.
+    ``TurningConfig``, ``TraverseConfig`` and ``FieldTrialConfig``); unknown keys raise an
+    error naming them.
     """
     body = {
         "params": _params_tree(params, overrides),
@@ -151,12 +152,44 @@ class TraverseResult:
     history: dict[str, np.ndarray]
 
 
-def _as_result(raw: dict[str, Any]) -> BrakingResult | TurningResult | TraverseResult:
+@dataclass(frozen=True)
+class FieldTrialResult:
+    """A field trial as its logger recorded it (times in s after placement).
+
+    ``t`` and ``ax``, ``ay``, ``az`` are the logged samples (m/s^2, sensor axes); ``gx``,
+    ``gy``, ``gz`` the gyro's (rad/s; empty without the gyro). ``events`` holds the ideal
+    times ``front_touch``, ``front_leave``, ``rear_touch``, ``rear_leave`` and ``landing``
+    (None when they do not happen, and for free driving); ``approach_speed`` is the mean
+    forward speed over the last 0.5 s before contact.
+    """
+
+    t: np.ndarray
+    ax: np.ndarray
+    ay: np.ndarray
+    az: np.ndarray
+    gx: np.ndarray
+    gy: np.ndarray
+    gz: np.ndarray
+    events: dict[str, float | None]
+    contact_speed: float | None
+    approach_speed: float | None
+    end_time: float
+    rolled_over: bool
+    chassis_strike: float | None
+    history: dict[str, np.ndarray]
+
+
+Result = BrakingResult | TurningResult | TraverseResult | FieldTrialResult
+
+
+def _as_result(raw: dict[str, Any]) -> Result:
     kind = raw.pop("maneuver")
     if kind == "braking":
         return BrakingResult(**raw)
     if kind == "traverse":
         return TraverseResult(**raw)
+    if kind == "field_trial":
+        return FieldTrialResult(**raw)
     return TurningResult(path_error=float("nan"), **raw)
 
 
@@ -247,4 +280,41 @@ def traverse(
                 effects=effects)
     result = _as_result(_core.run_case_json(text))
     assert isinstance(result, TraverseResult)
+    return result
+
+
+def field_trial(
+    obstacle_kind: Literal["bump", "ramp", "ditch"] | None,
+    speed: float = 2.9,
+    *,
+    params: Params | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    sizes: Mapping[str, Any] | None = None,
+    effects: Mapping[str, bool] | None = None,
+    logger: Mapping[str, Any] | None = None,
+    drive: Mapping[str, Any] | None = None,
+    **config: Any,
+) -> FieldTrialResult:
+    """A field trial: placed at ``speed`` (m/s) ``lead_time`` (0.6 s) before the obstacle's
+    first touch, run to ``after_contact`` (1.5 s) after it, and logged; ``obstacle_kind``
+    None drives freely on flat ground for ``duration`` s.
+
+    ``logger`` goes to ``LoggerConfig`` (``start``, ``sample_rate_hz``, ``filter``, ``noise``,
+    ``saturation``, ``quantisation``, ``seed``, ``gyro``, ``gyro_noise_rms``); ``drive`` is
+    ``{"kind": "speed_hold"}`` (the default: eq. 3.2, or the constant throttle of
+    ``unmodelled.constant_throttle``) or ``{"kind": "replay", "throttle" | "target_speed":
+    {"t": [...], "value": [...]}, "steer": {...}}`` (zero-order hold). Unmodelled effects are
+    parameters: ``overrides={"unmodelled.drive_latency.delay": 0.02}``. Extra keyword
+    arguments go to ``FieldTrialConfig`` (``dt``, ``integrator``, ``record_every``, ...).
+    """
+    cfg: dict[str, Any] = {"speed": speed, **config}
+    if logger is not None:
+        cfg["logger"] = dict(logger)
+    if drive is not None:
+        cfg["drive"] = dict(drive)
+    terrain = flat() if obstacle_kind is None else obstacle(obstacle_kind, 0.0, sizes)
+    text = case("field_trial", cfg, params=params, overrides=overrides, terrain=terrain,
+                effects=effects)
+    result = _as_result(_core.run_case_json(text))
+    assert isinstance(result, FieldTrialResult)
     return result

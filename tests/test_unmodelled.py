@@ -40,3 +40,27 @@ def test_parameter_files_without_the_group_still_load():
     tree = Params.defaults().to_dict()
     del tree["unmodelled"]
     assert Params.from_dict(tree) == Params.defaults()
+
+
+def test_field_trial_from_python():
+    from rough_terrain_env import maneuvers
+
+    r = maneuvers.field_trial("bump", 2.9, logger={"start": 0.01, "gyro": True})
+    assert isinstance(r, maneuvers.FieldTrialResult)
+    assert r.t[0] == pytest.approx(0.01)
+    assert len(r.t) == len(r.ax) == len(r.gz)
+    touch = r.events["front_touch"]
+    assert touch is not None and abs(touch - 0.6) < 0.01
+    assert r.contact_speed == pytest.approx(2.9, abs=0.03)
+    free = maneuvers.field_trial(None, 1.5, duration=1.0,
+                                 overrides={"unmodelled.drive_latency.delay": 0.02})
+    assert free.events["front_touch"] is None and free.contact_speed is None
+    with pytest.raises(rte.ParameterError, match="logger.start"):
+        maneuvers.field_trial("bump", logger={"start": -1.0})
+    # In a batch, with the other maneuvers.
+    cases = [maneuvers.case("field_trial", {"after_contact": 0.3},
+                            terrain=maneuvers.obstacle("ramp")),
+             maneuvers.case("braking", {"speed": 2.0})]
+    out = maneuvers.run_batch(cases, threads=2)
+    assert isinstance(out[0], maneuvers.FieldTrialResult)
+    assert isinstance(out[1], maneuvers.BrakingResult)

@@ -15,8 +15,8 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Result, SimError};
 use crate::maneuvers::obstacle_terrain;
 use crate::maneuvers::{
-    braking, traverse, turning, BrakingConfig, BrakingResult, ObstacleKind, TraverseConfig,
-    TraverseResult, TurningConfig, TurningResult,
+    braking, field_trial, traverse, turning, BrakingConfig, BrakingResult, FieldTrialConfig,
+    FieldTrialResult, ObstacleKind, TraverseConfig, TraverseResult, TurningConfig, TurningResult,
 };
 use crate::params::{ObstacleParams, RobotParams};
 use crate::terrain::{
@@ -132,6 +132,9 @@ pub enum ManeuverSpec {
     Turning(TurningConfig),
     /// Obstacle traversal (the terrain must hold the obstacle at `obstacle_x`).
     Traverse(TraverseConfig),
+    /// Field trial: the obstacle course of the terrain's first obstacle, or free driving on a
+    /// terrain without one.
+    FieldTrial(FieldTrialConfig),
 }
 
 /// One independent run.
@@ -159,6 +162,8 @@ pub enum CaseResult {
     Turning(TurningResult),
     /// Traverse result.
     Traverse(TraverseResult),
+    /// Field trial result (boxed: it is the largest).
+    FieldTrial(Box<FieldTrialResult>),
 }
 
 /// Runs one case.
@@ -176,6 +181,9 @@ fn run_case_in(case: &Case, storage: &mut GridStorage) -> Result<CaseResult> {
         ManeuverSpec::Turning(c) => CaseResult::Turning(turning(&case.params, case.effects, t, c)?),
         ManeuverSpec::Traverse(c) => {
             CaseResult::Traverse(traverse(&case.params, case.effects, t, c)?)
+        }
+        ManeuverSpec::FieldTrial(c) => {
+            CaseResult::FieldTrial(Box::new(field_trial(&case.params, case.effects, t, c)?))
         }
     };
     // The maneuver's simulator is gone, so the terrain is ours alone again.

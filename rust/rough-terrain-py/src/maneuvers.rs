@@ -24,7 +24,7 @@ fn history_dict<'py>(py: Python<'py>, h: History) -> PyResult<Bound<'py, PyDict>
     Ok(d)
 }
 
-fn result_dict<'py>(py: Python<'py>, r: CaseResult) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn result_dict<'py>(py: Python<'py>, r: CaseResult) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     match r {
         CaseResult::Braking(b) => {
@@ -60,6 +60,39 @@ fn result_dict<'py>(py: Python<'py>, r: CaseResult) -> PyResult<Bound<'py, PyDic
             d.set_item("accel_x", t.accel_x.into_pyarray(py))?;
             d.set_item("accel_z", t.accel_z.into_pyarray(py))?;
             d.set_item("history", history_dict(py, t.history)?)?;
+        }
+        CaseResult::FieldTrial(f) => {
+            let f = *f;
+            d.set_item("maneuver", "field_trial")?;
+            for (name, col) in [
+                ("t", f.t),
+                ("ax", f.ax),
+                ("ay", f.ay),
+                ("az", f.az),
+                ("gx", f.gx),
+                ("gy", f.gy),
+                ("gz", f.gz),
+            ] {
+                d.set_item(name, col.into_pyarray(py))?;
+            }
+            let e = PyDict::new(py);
+            let ev = f.events;
+            for (name, v) in [
+                ("front_touch", ev.front_touch),
+                ("front_leave", ev.front_leave),
+                ("rear_touch", ev.rear_touch),
+                ("rear_leave", ev.rear_leave),
+                ("landing", ev.landing),
+            ] {
+                e.set_item(name, v)?;
+            }
+            d.set_item("events", e)?;
+            d.set_item("contact_speed", f.contact_speed)?;
+            d.set_item("approach_speed", f.approach_speed)?;
+            d.set_item("end_time", f.end_time)?;
+            d.set_item("rolled_over", f.rolled_over)?;
+            d.set_item("chassis_strike", f.chassis_strike)?;
+            d.set_item("history", history_dict(py, f.history)?)?;
         }
     }
     Ok(d)

@@ -380,6 +380,7 @@ impl DriveEffects {
     /// [`rear_wheel_torques`] under these effects; the nominal function when
     /// [`DriveEffects::is_nominal`].
     #[inline]
+    #[allow(dead_code)] // TEMPORARY: the equations of motion call it once the split lands.
     pub fn rear_wheel_torques(
         &self,
         command: DriveCommand,
@@ -504,7 +505,7 @@ impl CommandDelay {
         if self.fresh || self.line.is_empty() {
             return None;
         }
-        let n = self.line.len();
+        let n = self.len();
         Some((0..n).map(|k| self.line[(self.head + k) % n]).collect())
     }
 

@@ -556,7 +556,7 @@ impl SensorEffects {
     /// A body-axes vector in the sensor's axes (the identity without misalignment): for the
     /// accelerometer and for a gyro on the same board.
     #[inline]
-    pub fn to_sensor_axes(&self, v: [f64; 3]) -> [f64; 3] {
+    pub fn in_sensor_axes(&self, v: [f64; 3]) -> [f64; 3] {
         match &self.rotation {
             None => v,
             Some(r) => [0, 1, 2].map(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2]),
@@ -566,7 +566,7 @@ impl SensorEffects {
     /// One step of the effects on the specific force `input` (body axes).
     #[inline]
     fn step(&mut self, input: [f64; 3]) -> [f64; 3] {
-        let mut f = self.to_sensor_axes(input);
+        let mut f = self.in_sensor_axes(input);
         if let Some(m) = self.mount.as_mut() {
             f = m.step(f);
         }
@@ -584,7 +584,7 @@ impl SensorEffects {
         if self.is_empty() {
             return input;
         }
-        let f = self.to_sensor_axes(input);
+        let f = self.in_sensor_axes(input);
         if let Some(m) = self.mount.as_mut() {
             m.reset(f);
         }
@@ -1065,7 +1065,7 @@ mod tests {
             assert!((x.specific_force[2] - GRAVITY * 0.02f64.cos()).abs() < 1e-12);
         }
         let fx = acc.effects();
-        let v = fx.to_sensor_axes([1.0, 0.0, 0.0]);
+        let v = fx.in_sensor_axes([1.0, 0.0, 0.0]);
         assert!((v[0] - 0.02f64.cos()).abs() < 1e-15 && (v[2] - 0.02f64.sin()).abs() < 1e-15);
     }
 
