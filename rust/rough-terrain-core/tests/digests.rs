@@ -150,8 +150,7 @@ fn vector_digest() -> u64 {
     h.0
 }
 
-fn batch_digest() -> u64 {
-    let p = RobotParams::default();
+fn batch_digest(p: RobotParams) -> u64 {
     let mut soft = p.clone();
     soft.set_f64("tire.friction", 0.8).unwrap();
     let rough = |seed| TerrainSpec::Midpoint {
@@ -277,7 +276,7 @@ fn seeded_runs_give_the_committed_bits() {
         env_digest(EnvConfig::for_task(TaskKind::Braking), 42, 50).0
     );
     got.push(("vector_braking".into(), vector_digest()));
-    got.push(("batch".into(), batch_digest()));
+    got.push(("batch".into(), batch_digest(RobotParams::default())));
     got.push(("terrain".into(), terrain_digest()));
     if std::env::var_os("DIGESTS_PRINT").is_some() {
         for (name, d) in &got {
@@ -294,5 +293,47 @@ fn seeded_runs_give_the_committed_bits() {
         mismatches.is_empty(),
         "digests moved (same seed must give the same bits):\n{}",
         mismatches.join("\n")
+    );
+}
+
+/// The default robot with every unmodelled-effect parameter set explicitly to -0.0 (off, and
+/// the zero most likely to leak through an unguarded hook).
+fn effects_explicitly_off() -> RobotParams {
+    let mut p = RobotParams::default();
+    for e in rough_terrain_core::unmodelled::registry() {
+        for q in e.params {
+            *p.unmodelled.value_mut(e.name, q.name).unwrap() = -0.0;
+        }
+    }
+    p.validate().unwrap();
+    p
+}
+
+#[test]
+fn every_unmodelled_effect_at_zero_gives_the_committed_bits() {
+    let p = effects_explicitly_off();
+    let expected = |name: &str| EXPECTED.iter().find(|(n, _)| *n == name).unwrap().1;
+    let with = |mut c: EnvConfig| {
+        c.params = p.clone();
+        c
+    };
+    let mut mismatches = Vec::new();
+    for task in TaskKind::ALL {
+        let name = format!("{task:?}").to_lowercase();
+        let (d, _) = env_digest(with(EnvConfig::for_task(task)), 42, 2000);
+        if d != expected(&name) {
+            mismatches.push(name.clone());
+        }
+        let (d, _) = env_digest(with(randomized(task)), 43, 2000);
+        if d != expected(&format!("{name}_randomized")) {
+            mismatches.push(format!("{name}_randomized"));
+        }
+    }
+    if batch_digest(p) != expected("batch") {
+        mismatches.push("batch".into());
+    }
+    assert!(
+        mismatches.is_empty(),
+        "moved with the effects at 0: {mismatches:?}"
     );
 }
