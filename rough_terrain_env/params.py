@@ -71,6 +71,28 @@ class Params:
                 raise _core.ParameterError(f"invalid value for `{name}`: {value} (must be finite)")
         return Params(_core.override_params_json(self._json, json.dumps(dict(overrides))))
 
+    def with_effects(self, effects: Mapping[str, Mapping[str, float] | None]) -> Params:
+        """A new set with unmodelled effects switched on (all or nothing).
+
+        ``{"drive_latency": None}`` sets the effect's parameters to the registry's default
+        magnitudes (:func:`unmodelled_effects`); ``{"battery_sag": {"fraction": 0.3}}`` sets the
+        given ones (the others of that effect keep their values). Raises
+        :class:`~rough_terrain_env.ParameterError` for an unknown effect or a value outside its
+        bounds.
+        """
+        registry = {e["name"]: e for e in unmodelled_effects()}
+        overrides: dict[str, float] = {}
+        for name, values in effects.items():
+            if name not in registry:
+                raise _core.ParameterError(
+                    f"invalid value for `effect`: {name} (unknown unmodelled effect; expected "
+                    f"one of {', '.join(registry)})")
+            if values is None:
+                values = {q["name"]: q["default"] for q in registry[name]["params"]}
+            for param, value in values.items():
+                overrides[f"unmodelled.{name}.{param}"] = value
+        return self.with_overrides(overrides)
+
     def names(self) -> list[str]:
         """Every scalar parameter's dotted name."""
         return list(_flatten(self._tree))
@@ -94,6 +116,15 @@ class Params:
 
     def __repr__(self) -> str:
         return f"Params({self._tree!r})"
+
+
+def unmodelled_effects() -> list[dict[str, Any]]:
+    """The core's registry of unmodelled effects: per effect its ``name``, ``kind`` (drive,
+    chassis, tire, terrain or sensor), ``description`` and ``params`` (``name``, ``unit``,
+    ``default`` magnitude, ``min``, ``max``); a parameter's dotted name is
+    ``unmodelled.<effect>.<param>``, 0 by default (the nominal model)."""
+    effects: list[dict[str, Any]] = _core.unmodelled_effects()["effects"]
+    return effects
 
 
 def _flatten(node: Any, prefix: str = "") -> Iterator[str]:

@@ -64,3 +64,17 @@ def test_field_trial_from_python():
     out = maneuvers.run_batch(cases, threads=2)
     assert isinstance(out[0], maneuvers.FieldTrialResult)
     assert isinstance(out[1], maneuvers.BrakingResult)
+
+
+def test_params_switch_effects_on_by_name():
+    from rough_terrain_env.params import unmodelled_effects
+
+    p = Params.defaults().with_effects({"drive_latency": None, "battery_sag": {"fraction": 0.3}})
+    latency = next(e for e in unmodelled_effects() if e["name"] == "drive_latency")
+    assert p["unmodelled.drive_latency.delay"] == latency["params"][0]["default"]
+    assert p["unmodelled.battery_sag.fraction"] == 0.3
+    assert p["unmodelled.aero_drag.cda"] == 0.0
+    with pytest.raises(rte.ParameterError, match="aero_drag"):
+        Params.defaults().with_effects({"aero": None})
+    with pytest.raises(rte.ParameterError, match="unmodelled.battery_sag.fraction"):
+        Params.defaults().with_effects({"battery_sag": {"fraction": 9.0}})

@@ -418,12 +418,13 @@ pub struct TireStiffeningParams {
 }
 
 /// Phases φ_i of the runout of [`WheelOutOfRoundParams`], rad, in wheel order (FL, FR, RL,
-/// RR): a quarter turn apart, so no two wheels' high points meet the ground together.
+/// RR): 0, π/2, π/4, 3π/4, so that the four wheels' high points excite heave, pitch and roll
+/// alike (phases a quarter turn apart in wheel order would cancel the heave and the roll).
 pub const RUNOUT_PHASES: [f64; 4] = [
     0.0,
     std::f64::consts::FRAC_PI_2,
-    std::f64::consts::PI,
-    3.0 * std::f64::consts::FRAC_PI_2,
+    std::f64::consts::FRAC_PI_4,
+    3.0 * std::f64::consts::FRAC_PI_4,
 ];
 
 /// Out-of-round wheels.
@@ -771,8 +772,8 @@ pub static UNMODELLED_EFFECTS: [EffectSpec; NUM_UNMODELLED_EFFECTS] = [
         name: "wheel_out_of_round",
         kind: EffectKind::Tire,
         description: "Radial runout of each wheel",
-        physics: "contact radius r0 + e cos(theta_i + phi_i), theta_i the spin angle, phi_i a \
-                  quarter turn apart",
+        physics: "contact radius r0 + e cos(theta_i + phi_i), theta_i the spin angle, phi_i \
+                  = 0, pi/2, pi/4, 3 pi/4",
         params: &[param(
             "runout",
             "m",

@@ -447,7 +447,7 @@ mod tests {
         assert_eq!(tire_normal_stiffness(6000.0, 0.0), 6000.0);
         assert!((tire_normal_stiffness(6000.0, 2e-5) - 6000.0 / 1.12).abs() < 1e-9);
         assert_eq!(stiffening_force(6000.0, 0.01, 0.3), 6000.0 * 0.01 * 1.3);
-        let (r, rate) = runout(0.001, 1, 0.0, 10.0);
+        let (r, rate) = runout(0.001, 1, 0.0, 10.0); // FR: phase pi/2
         assert!(r.abs() < 1e-18 && (rate + 0.01).abs() < 1e-15);
         let (t, slope) = smooth_sign(0.0, 2.0);
         assert_eq!((t, slope), (0.0, 0.5));
