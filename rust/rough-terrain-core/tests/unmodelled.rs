@@ -408,8 +408,10 @@ fn chassis_tire_and_drive_effects_move_their_channels_the_right_way() {
 
 #[test]
 fn snapshot_restore_is_exact_with_every_effect_on() {
-    let mut p = RobotParams::default();
-    p.unmodelled = UnmodelledParams::all_at_defaults();
+    let p = RobotParams {
+        unmodelled: UnmodelledParams::all_at_defaults(),
+        ..RobotParams::default()
+    };
     let mut sim = sim_on(
         &p,
         Terrain::flat()
@@ -476,8 +478,10 @@ fn no_effect_at_its_bounds_or_any_mix_within_them_gives_nan() {
     };
     let mut diverged = Vec::new();
     for (name, u) in sets {
-        let mut p = RobotParams::default();
-        p.unmodelled = u;
+        let p = RobotParams {
+            unmodelled: u,
+            ..RobotParams::default()
+        };
         match field_trial(&p, Effects::default(), bump(), &cfg) {
             Ok(r) => {
                 for x in [&r.t, &r.ax, &r.ay, &r.az] {
