@@ -178,7 +178,7 @@ fn sensor_effects_change_the_log_and_no_state() {
     {
         let r = trial(&with_effect(e.name), bump(), &ideal());
         assert!(same_states(&nominal, &r), "{}: the state moved", e.name);
-        assert_ne!(r.az, nominal.az, "{}: the log did not change", e.name);
+        assert!(r.az != nominal.az, "{}: the log did not change", e.name);
     }
 }
 
@@ -237,7 +237,7 @@ fn obstacle_compliance_lowers_the_bump_peak_and_leaves_flat_runs_unchanged() {
         trial(&p, flat, &free),
     );
     assert!(same_states(&a, &b));
-    assert_eq!(a.az, b.az);
+    assert!(a.az == b.az);
 }
 
 #[test]
@@ -251,9 +251,8 @@ fn ground_compliance_is_the_tire_stiffness_in_series_bit_for_bit() {
     let cfg = ideal();
     let (a, b) = (trial(&p, bump(), &cfg), trial(&q, bump(), &cfg));
     assert!(same_states(&a, &b));
-    assert_ne!(
-        trial(&RobotParams::default(), bump(), &cfg).az,
-        a.az,
+    assert!(
+        trial(&RobotParams::default(), bump(), &cfg).az != a.az,
         "ground compliance must move the run"
     );
 }
