@@ -536,6 +536,25 @@ impl EnvConfig {
 
     /// Checks every number; errors name the field (dotted) and the value.
     pub fn validate(&self) -> Result<()> {
+        self.validate_timing()?;
+        self.params.validate()?;
+        // The sensor chain's own limits (sample period, filter below Nyquist).
+        crate::sensors::Accelerometer::new(
+            &self.params.accelerometer,
+            self.physics_dt,
+            self.sensor.accelerometer(),
+        )?;
+        self.scan.validate()?;
+        self.terrain.validate()?;
+        Randomizer::new(&self.randomization)?;
+        self.task_settings.validate()?;
+        self.rewards.validate()?;
+        self.termination.validate()?;
+        self.sensor.noise_std.validate()
+    }
+
+    /// Control rate, physics step (a whole number of substeps), time limit and settling run.
+    fn validate_timing(&self) -> Result<()> {
         check_positive("control_hz", self.control_hz)?;
         check_positive("physics_dt", self.physics_dt)?;
         if self.physics_dt > 0.005 {
@@ -556,94 +575,133 @@ impl EnvConfig {
             ));
         }
         check_positive("time_limit", self.time_limit)?;
-        check_non_negative("settle_time", self.settle_time)?;
-        self.params.validate()?;
-        // The sensor chain's own limits (sample period, filter below Nyquist).
-        crate::sensors::Accelerometer::new(
-            &self.params.accelerometer,
-            self.physics_dt,
-            crate::sensors::AccelerometerConfig {
-                filter: self.sensor.filter,
-                noise: self.sensor.noise,
-                saturation: self.sensor.saturation,
-                quantisation: self.sensor.quantisation,
-            },
-        )?;
-        let sc = &self.scan;
-        if sc.rows > 32 || sc.cols > 32 || (sc.rows == 0) != (sc.cols == 0) {
+        check_non_negative("settle_time", self.settle_time)
+    }
+}
+
+impl SensorConfig {
+    /// The accelerometer chain's stages as this configuration switches them.
+    pub(crate) fn accelerometer(&self) -> crate::sensors::AccelerometerConfig {
+        crate::sensors::AccelerometerConfig {
+            filter: self.filter,
+            noise: self.noise,
+            saturation: self.saturation,
+            quantisation: self.quantisation,
+        }
+    }
+}
+
+impl ObservationNoise {
+    fn validate(&self) -> Result<()> {
+        for (name, v) in [
+            ("sensor.noise_std.velocity", self.velocity),
+            ("sensor.noise_std.angle", self.angle),
+            ("sensor.noise_std.rate", self.rate),
+            ("sensor.noise_std.wheel_speed", self.wheel_speed),
+            ("sensor.noise_std.suspension", self.suspension),
+            ("sensor.noise_std.steer", self.steer),
+            ("sensor.noise_std.scan", self.scan),
+        ] {
+            check_non_negative(name, v)?;
+        }
+        Ok(())
+    }
+}
+
+impl ScanConfig {
+    fn validate(&self) -> Result<()> {
+        if self.rows > 32 || self.cols > 32 || (self.rows == 0) != (self.cols == 0) {
             return Err(SimError::invalid(
                 "scan.rows",
-                format!("{} x {}", sc.rows, sc.cols),
+                format!("{} x {}", self.rows, self.cols),
                 "rows and cols must both be 0 or both lie in 1..=32",
             ));
         }
-        check_finite("scan.start", sc.start)?;
-        check_non_negative("scan.spacing_x", sc.spacing_x)?;
-        check_non_negative("scan.spacing_y", sc.spacing_y)?;
-        check_positive("scan.clip", sc.clip)?;
-        let tr = &self.terrain;
-        check_open_interval("terrain.roughness", tr.roughness, 2.0, 3.0)?;
-        if tr.iterations > 10 {
+        check_finite("scan.start", self.start)?;
+        check_non_negative("scan.spacing_x", self.spacing_x)?;
+        check_non_negative("scan.spacing_y", self.spacing_y)?;
+        check_positive("scan.clip", self.clip)
+    }
+}
+
+impl TerrainConfig {
+    fn validate(&self) -> Result<()> {
+        check_open_interval("terrain.roughness", self.roughness, 2.0, 3.0)?;
+        if self.iterations > 10 {
             return Err(SimError::invalid(
                 "terrain.iterations",
-                tr.iterations,
+                self.iterations,
                 "must lie in 0..=10",
             ));
         }
-        check_positive("terrain.size", tr.size)?;
-        check_non_negative("terrain.amplitude", tr.amplitude)?;
-        check_finite("terrain.origin[0]", tr.origin[0])?;
-        check_finite("terrain.origin[1]", tr.origin[1])?;
-        Randomizer::new(&self.randomization)?;
-        let s = &self.task_settings;
+        check_positive("terrain.size", self.size)?;
+        check_non_negative("terrain.amplitude", self.amplitude)?;
+        check_finite("terrain.origin[0]", self.origin[0])?;
+        check_finite("terrain.origin[1]", self.origin[1])
+    }
+}
+
+impl TaskSettings {
+    fn validate(&self) -> Result<()> {
         for (name, r) in [
-            ("task_settings.speed", s.speed),
-            ("task_settings.obstacle_range", s.obstacle_range),
-            ("task_settings.obstacle_width", s.obstacle_width),
-            ("task_settings.obstacle_offset", s.obstacle_offset),
+            ("task_settings.speed", self.speed),
+            ("task_settings.obstacle_range", self.obstacle_range),
+            ("task_settings.obstacle_width", self.obstacle_width),
+            ("task_settings.obstacle_offset", self.obstacle_offset),
         ] {
             check_range(name, r)?;
         }
-        check_positive("task_settings.speed[0]", s.speed[0])?;
-        check_positive("task_settings.obstacle_width[0]", s.obstacle_width[0])?;
-        check_positive("task_settings.obstacle_length", s.obstacle_length)?;
-        check_positive("task_settings.obstacle_height", s.obstacle_height)?;
-        s.obstacles.validate()?;
-        check_finite("task_settings.theta_max", s.theta_max)?;
-        check_positive("task_settings.rise_time", s.rise_time)?;
-        check_non_negative("task_settings.hold_time", s.hold_time)?;
-        check_positive("task_settings.heading_tolerance", s.heading_tolerance)?;
-        check_positive("task_settings.stop_speed", s.stop_speed)?;
-        check_positive("task_settings.braking_deceleration", s.braking_deceleration)?;
-        let r = &self.rewards;
+        check_positive("task_settings.speed[0]", self.speed[0])?;
+        check_positive("task_settings.obstacle_width[0]", self.obstacle_width[0])?;
+        check_positive("task_settings.obstacle_length", self.obstacle_length)?;
+        check_positive("task_settings.obstacle_height", self.obstacle_height)?;
+        self.obstacles.validate()?;
+        check_finite("task_settings.theta_max", self.theta_max)?;
+        check_positive("task_settings.rise_time", self.rise_time)?;
+        check_non_negative("task_settings.hold_time", self.hold_time)?;
+        check_positive("task_settings.heading_tolerance", self.heading_tolerance)?;
+        check_positive("task_settings.stop_speed", self.stop_speed)?;
+        check_positive(
+            "task_settings.braking_deceleration",
+            self.braking_deceleration,
+        )
+    }
+}
+
+impl RewardWeights {
+    fn validate(&self) -> Result<()> {
         for (name, v) in [
-            ("rewards.success", r.success),
-            ("rewards.failure", r.failure),
-            ("rewards.time", r.time),
-            ("rewards.control", r.control),
-            ("rewards.hazard", r.hazard),
-            ("rewards.progress", r.progress),
-            ("rewards.tracking", r.tracking),
-            ("rewards.speed", r.speed),
-            ("rewards.impact", r.impact),
+            ("rewards.success", self.success),
+            ("rewards.failure", self.failure),
+            ("rewards.time", self.time),
+            ("rewards.control", self.control),
+            ("rewards.hazard", self.hazard),
+            ("rewards.progress", self.progress),
+            ("rewards.tracking", self.tracking),
+            ("rewards.speed", self.speed),
+            ("rewards.impact", self.impact),
         ] {
             check_finite(name, v)?;
         }
-        check_positive("rewards.tracking_scale", r.tracking_scale)?;
-        check_non_negative("rewards.impact_threshold_g", r.impact_threshold_g)?;
-        let t = &self.termination;
+        check_positive("rewards.tracking_scale", self.tracking_scale)?;
+        check_non_negative("rewards.impact_threshold_g", self.impact_threshold_g)
+    }
+}
+
+impl TerminationConfig {
+    fn validate(&self) -> Result<()> {
         check_open_interval(
             "termination.rollover_angle",
-            t.rollover_angle,
+            self.rollover_angle,
             0.0,
             std::f64::consts::PI,
         )?;
-        check_positive("termination.spin_slip_angle", t.spin_slip_angle)?;
-        check_non_negative("termination.spin_min_speed", t.spin_min_speed)?;
-        check_positive("termination.stuck_time", t.stuck_time)?;
-        check_non_negative("termination.stuck_speed", t.stuck_speed)?;
-        check_non_negative("termination.collision_margin", t.collision_margin)?;
-        let a = t.area;
+        check_positive("termination.spin_slip_angle", self.spin_slip_angle)?;
+        check_non_negative("termination.spin_min_speed", self.spin_min_speed)?;
+        check_positive("termination.stuck_time", self.stuck_time)?;
+        check_non_negative("termination.stuck_speed", self.stuck_speed)?;
+        check_non_negative("termination.collision_margin", self.collision_margin)?;
+        let a = self.area;
         for (i, v) in a.iter().enumerate() {
             check_finite(&format!("termination.area[{i}]"), *v)?;
         }
@@ -653,18 +711,6 @@ impl EnvConfig {
                 format!("{a:?}"),
                 "must be [x_min < 0, x_max > 0, y_min < 0, y_max > 0] around the start",
             ));
-        }
-        let n = &self.sensor.noise_std;
-        for (name, v) in [
-            ("sensor.noise_std.velocity", n.velocity),
-            ("sensor.noise_std.angle", n.angle),
-            ("sensor.noise_std.rate", n.rate),
-            ("sensor.noise_std.wheel_speed", n.wheel_speed),
-            ("sensor.noise_std.suspension", n.suspension),
-            ("sensor.noise_std.steer", n.steer),
-            ("sensor.noise_std.scan", n.scan),
-        ] {
-            check_non_negative(name, v)?;
         }
         Ok(())
     }

@@ -44,7 +44,7 @@ use crate::error::{Result, SimError};
 use crate::numerics::{uniform_in, unit_uniform, wrap_angle};
 use crate::params::{RobotParams, GRAVITY};
 use crate::randomization::{apply, factor_index, Randomizer, TerrainMode, NUM_FACTORS};
-use crate::sensors::{Accelerometer, AccelerometerConfig};
+use crate::sensors::Accelerometer;
 use crate::terrain::{midpoint_displacement_in, Heightfield, Obstacle, Surface, Terrain};
 use crate::vehicle::state::{OMEGA, SPIN_RATE, STEER, SUSP, VEL, WHEELS};
 use crate::vehicle::Simulator;
@@ -403,12 +403,7 @@ impl Env {
         let mut sensor = Accelerometer::new(
             &params.accelerometer,
             c.physics_dt,
-            AccelerometerConfig {
-                filter: c.sensor.filter,
-                noise: c.sensor.noise,
-                saturation: c.sensor.saturation,
-                quantisation: c.sensor.quantisation,
-            },
+            c.sensor.accelerometer(),
         )?;
         sensor.reset([0.0, 0.0, GRAVITY]);
         let mut accel = [0.0, 0.0, GRAVITY];

@@ -636,6 +636,118 @@ fn cos_weight(c: f64, u: f64, e: f64, half_angle: bool) -> f64 {
     }
 }
 
+/// The combined-slip weights' shape factors at one load and slip: Bxα and Exα of G_xα, Byκ,
+/// Eyκ and SHyκ of G_yκ.
+#[derive(Debug, Clone, Copy)]
+struct WeightShape {
+    bxa: f64,
+    exa: f64,
+    byk: f64,
+    eyk: f64,
+    shyk: f64,
+}
+
+impl WeightShape {
+    /// From the normalised load change `dfz` and cos(atan(RBX2 κ)), cos(atan(RBY2 (tan α −
+    /// RBY3))).
+    #[inline(always)]
+    fn new(d: &Derived, dfz: f64, cos_bx: f64, cos_by: f64) -> Self {
+        Self {
+            bxa: d.bxa0 * cos_bx,
+            exa: (d.rex[0] + d.rex[1] * dfz).min(1.0),
+            byk: d.byk0 * cos_by,
+            eyk: (d.rey[0] + d.rey[1] * dfz).min(1.0),
+            shyk: d.rhy[0] + d.rhy[1] * dfz,
+        }
+    }
+
+    /// The weights' normalisations G0 at zero slip of the other kind, (G_xα0, G_yκ0).
+    #[inline(always)]
+    fn normalisations(&self, d: &Derived) -> (f64, f64) {
+        let u0x = finite(self.bxa * d.rhx1);
+        let g0x = match &d.g0x {
+            Some(fit) => fit.eval(u0x * u0x),
+            None => cos_weight(d.rcx1, u0x, self.exa, d.half_angle),
+        };
+        let u0y = finite(self.byk * self.shyk);
+        let g0y = match &d.g0y {
+            Some(fit) => fit.eval(u0y * u0y),
+            None => cos_weight(d.rcy1, u0y, self.eyk, d.half_angle),
+        };
+        (g0x, g0y)
+    }
+}
+
+/// The aligning moment's slip arguments: the trail's Bt·αt,eq and the two parts of its Et,
+/// and the residual torque's αr,eq (combined slip: αeq = √(α² + (Kx/Ky)² κ²) sign α).
+#[derive(Debug, Clone, Copy)]
+struct TrailArgs {
+    bs: f64,
+    et0: f64,
+    et_cam: f64,
+    alpha_r_eq: f64,
+}
+
+impl TrailArgs {
+    #[inline(always)]
+    fn new(d: &Derived, l: &Load, x: &Curve, y: &Curve, kappa: f64, ta: f64) -> Self {
+        let (dfz, g) = (l.dfz, l.gamma);
+        let inv_ky = 1.0 / guard(y.k);
+        let sht = d.ht[0] + d.ht[1] * dfz + (d.ht_g[0] + d.ht_g[1] * dfz) * g;
+        let alpha_t = finite(ta + sht);
+        let alpha_r = finite(ta + y.sh + y.sv * inv_ky);
+        let kk = finite(x.k * inv_ky * kappa);
+        let kk2 = kk * kk;
+        let [eq_t, eq_r] = [
+            (alpha_t * alpha_t + kk2).sqrt(),
+            (alpha_r * alpha_r + kk2).sqrt(),
+        ];
+        let alpha_t_eq = finite(eq_t) * sign(alpha_t);
+        let bt =
+            (d.bt[0] + (d.bt[1] + d.bt[2] * dfz) * dfz) * (1.0 + d.bt_g * g + d.bt_ga * g.abs());
+        Self {
+            bs: finite(bt * alpha_t_eq),
+            et0: d.et[0] + (d.et[1] + d.et[2] * dfz) * dfz,
+            et_cam: d.et_c[0] + d.et_c[1] * g,
+            alpha_r_eq: finite(eq_r) * sign(alpha_r),
+        }
+    }
+}
+
+/// Mz = −t (Fy − S_Vyκ) + Mzr + s Fx from the combined forces, the trail's cos(C atan φ)
+/// (`cos_trail`) and cos α; the trail and the residual torque vanish at rolling `dir` = 0.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn aligning_moment(
+    d: &Derived,
+    l: &Load,
+    y: &Curve,
+    t: &TrailArgs,
+    fx: f64,
+    fy: f64,
+    svyk: f64,
+    cos_trail: f64,
+    cos_alpha: f64,
+    dir: f64,
+) -> f64 {
+    let (dfz, g) = (l.dfz, l.gamma);
+    let s_fx = if d.s_on {
+        (d.s0 + d.s_fy * fy + (d.s_g[0] + d.s_g[1] * dfz) * g) * fx
+    } else {
+        0.0
+    };
+    if dir == 0.0 {
+        return s_fx;
+    }
+    let dt =
+        l.fz * (d.dt[0] + d.dt[1] * dfz) * (1.0 + d.dt_g * g + d.dt_gg * g * g) * dir * cos_alpha;
+    let br = d.br0 + d.qbz10 * y.b * y.c;
+    let dr = l.fz * ((d.dr[0] + d.dr[1] * dfz) + (d.dr_g[0] + d.dr_g[1] * dfz) * g) * dir;
+    let [cos_r] = cos_atan_lanes([finite(br * t.alpha_r_eq)]);
+    let mzr = dr * cos_r * cos_alpha;
+    -dt * cos_trail * (fy - svyk) + mzr + s_fx
+}
+
 /// A combined-slip evaluation and the pure-slip curves' slope ratios at the evaluated slips.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Evaluation {
@@ -788,8 +900,6 @@ impl MagicFormula {
         dir: f64,
     ) -> Evaluation {
         let d = &self.d;
-        let dfz = l.dfz;
-        let g = l.gamma;
         let ax = x.arg(kappa);
         let ay = y.arg(ta);
         let [cos_alpha, cos_bx, cos_by, cos_v] = cos_atan_lanes([
@@ -798,65 +908,32 @@ impl MagicFormula {
             d.rby2 * finite(ta - d.rby3),
             d.rvy4 * ta,
         ]);
-        // Combined slip: Bxα, Exα; Byκ, Eyκ, SHyκ.
-        let bxa = d.bxa0 * cos_bx;
-        let exa = (d.rex[0] + d.rex[1] * dfz).min(1.0);
-        let byk = d.byk0 * cos_by;
-        let eyk = (d.rey[0] + d.rey[1] * dfz).min(1.0);
-        let shyk = d.rhy[0] + d.rhy[1] * dfz;
-
-        // Aligning moment: trail Bt, Dt, Et at αt,eq and the residual torque's αr,eq.
-        let inv_ky = 1.0 / guard(y.k);
-        let sht = d.ht[0] + d.ht[1] * dfz + (d.ht_g[0] + d.ht_g[1] * dfz) * g;
-        let alpha_t = finite(ta + sht);
-        let alpha_r = finite(ta + y.sh + y.sv * inv_ky);
-        let kk = finite(x.k * inv_ky * kappa);
-        let kk2 = kk * kk;
-        let [eq_t, eq_r] = [
-            (alpha_t * alpha_t + kk2).sqrt(),
-            (alpha_r * alpha_r + kk2).sqrt(),
-        ];
-        let alpha_t_eq = finite(eq_t) * sign(alpha_t);
-        let alpha_r_eq = finite(eq_r) * sign(alpha_r);
-        let bt =
-            (d.bt[0] + (d.bt[1] + d.bt[2] * dfz) * dfz) * (1.0 + d.bt_g * g + d.bt_ga * g.abs());
-        let bs = finite(bt * alpha_t_eq);
-        let et0 = d.et[0] + (d.et[1] + d.et[2] * dfz) * dfz;
-        let et_cam = d.et_c[0] + d.et_c[1] * g;
+        let w = WeightShape::new(d, l.dfz, cos_bx, cos_by);
+        let t = TrailArgs::new(d, l, x, y, kappa, ta);
 
         let mut u = [0.0; LANES];
         u[LX] = ax.bx;
         u[LY] = ay.bx;
-        u[LGXA] = finite(bxa * finite(ta + d.rhx1));
-        u[LGYK] = finite(byk * finite(kappa + shyk));
-        u[LTRAIL] = bs;
-        u[LEXTRA] = bs * d.ct;
+        u[LGXA] = finite(w.bxa * finite(ta + d.rhx1));
+        u[LGYK] = finite(w.byk * finite(kappa + w.shyk));
+        u[LTRAIL] = t.bs;
+        u[LEXTRA] = t.bs * d.ct;
         let (s, co, p) = magic_lanes(
             u,
             |a| {
                 let mut e = [0.0; LANES];
                 e[LX] = ax.e;
                 e[LY] = ay.e;
-                e[LGXA] = exa;
-                e[LGYK] = eyk;
-                e[LTRAIL] = (et0 * (1.0 + et_cam * a[LEXTRA])).min(1.0);
+                e[LGXA] = w.exa;
+                e[LGYK] = w.eyk;
+                e[LTRAIL] = (t.et0 * (1.0 + t.et_cam * a[LEXTRA])).min(1.0);
                 e
             },
             |p, _| p[LEXTRA] = d.rvy6 * kappa,
             &d.lane_c,
             d.half_angle,
         );
-        // The weights' normalisations at zero slip of the other kind.
-        let u0x = finite(bxa * d.rhx1);
-        let g0x = match &d.g0x {
-            Some(fit) => fit.eval(u0x * u0x),
-            None => cos_weight(d.rcx1, u0x, exa, d.half_angle),
-        };
-        let u0y = finite(byk * shyk);
-        let g0y = match &d.g0y {
-            Some(fit) => fit.eval(u0y * u0y),
-            None => cos_weight(d.rcy1, u0y, eyk, d.half_angle),
-        };
+        let (g0x, g0y) = w.normalisations(d);
 
         let fx0 = x.d * s[LX] + x.sv;
         let fy0 = y.d * s[LY] + y.sv;
@@ -872,32 +949,12 @@ impl MagicFormula {
             1.0
         };
         let svyk = if d.svyk_on {
-            muy * l.fz * (d.rvy[0] + d.rvy[1] * dfz + d.rvy[2] * g) * cos_v * s[LEXTRA]
+            muy * l.fz * (d.rvy[0] + d.rvy[1] * l.dfz + d.rvy[2] * l.gamma) * cos_v * s[LEXTRA]
         } else {
             0.0
         };
         let fy = gyk * fy0 + svyk;
-
-        // Mz = −t (Fy − S_Vyκ) + Mzr + s Fx; trail and residual torque vanish at rolling 0.
-        let s_fx = if d.s_on {
-            (d.s0 + d.s_fy * fy + (d.s_g[0] + d.s_g[1] * dfz) * g) * fx
-        } else {
-            0.0
-        };
-        let mz = if dir != 0.0 {
-            let dt = l.fz
-                * (d.dt[0] + d.dt[1] * dfz)
-                * (1.0 + d.dt_g * g + d.dt_gg * g * g)
-                * dir
-                * cos_alpha;
-            let br = d.br0 + d.qbz10 * y.b * y.c;
-            let dr = l.fz * ((d.dr[0] + d.dr[1] * dfz) + (d.dr_g[0] + d.dr_g[1] * dfz) * g) * dir;
-            let [cos_r] = cos_atan_lanes([finite(br * alpha_r_eq)]);
-            let mzr = dr * cos_r * cos_alpha;
-            -dt * co[LTRAIL] * (fy - svyk) + mzr + s_fx
-        } else {
-            s_fx
-        };
+        let mz = aligning_moment(d, l, y, &t, fx, fy, svyk, co[LTRAIL], cos_alpha, dir);
 
         Evaluation {
             forces: TireForces {

@@ -58,7 +58,9 @@ use crate::vehicle::model::{damping_ramp, VehicleModel};
 use crate::vehicle::state::{
     State, NX, OMEGA, POS, QUAT, RL, RR, SPIN, SPIN_RATE, STEER, SUSP, SUSP_RATE, TIRE, VEL, WHEELS,
 };
-use crate::vehicle::wheel::{chassis_contact, steer_geometry, wheel_ground_force, ContactScratch};
+use crate::vehicle::wheel::{
+    chassis_contact, steer_geometry, wheel_ground_force, ContactScratch, GroundForce, SteerGeometry,
+};
 
 /// Commands held constant over one integrator step. The controllers behind them (eq. 3.2,
 /// the wheel-lock brake, the servo) are continuous-time laws evaluated at every derivative
@@ -143,6 +145,233 @@ fn suspension_generalised_force(model: &VehicleModel, i: usize, s: f64, sdot: f6
     (-(spring + damper + stop), slope)
 }
 
+/// The body's pose and speeds read from the state: rotation body -> world, CG position
+/// (world), CG velocity and angular velocity (body axes), and gravity in body axes.
+struct BodyFrame {
+    rmat: Matrix3<f64>,
+    pos: Vector3<f64>,
+    v: Vector3<f64>,
+    w: Vector3<f64>,
+    g_body: Vector3<f64>,
+}
+
+impl BodyFrame {
+    #[inline(always)]
+    fn of(st: &[f64; NX]) -> Self {
+        let q = UnitQuaternion::new_normalize(nalgebra::Quaternion::new(
+            st[QUAT],
+            st[QUAT + 1],
+            st[QUAT + 2],
+            st[QUAT + 3],
+        ));
+        let rmat = *q.to_rotation_matrix().matrix();
+        Self {
+            rmat,
+            pos: Vector3::new(st[POS], st[POS + 1], st[POS + 2]),
+            v: Vector3::new(st[VEL], st[VEL + 1], st[VEL + 2]),
+            w: Vector3::new(st[OMEGA], st[OMEGA + 1], st[OMEGA + 2]),
+            g_body: rmat.transpose() * Vector3::new(0.0, 0.0, -GRAVITY),
+        }
+    }
+}
+
+/// One wheel's share of Kane's equations (module docs): its centre c_i and axle â_i in body
+/// axes, F̃_i and T̃_i, their projections f_s_i (with the suspension force Q_i) and f_Ω_i
+/// (before the drive torque), the travel DOF's mass with the implicit damping's share, and
+/// the ground force (for the outputs).
+struct WheelTerms {
+    centre: Vector3<f64>,
+    axle: Vector3<f64>,
+    f_tilde: Vector3<f64>,
+    t_tilde: Vector3<f64>,
+    f_travel: f64,
+    f_spin: f64,
+    travel_mass: f64,
+    suspension_force: f64,
+    ground: GroundForce,
+}
+
+/// Wheel `i`'s terms at the body frame `body`: its velocities, the ground force (which also
+/// writes the tire deflection rates into `dx`), the inertial bias terms and the suspension
+/// force.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn wheel_terms<S: Surface + ?Sized>(
+    model: &VehicleModel,
+    terrain: &S,
+    body: &BodyFrame,
+    st: &[f64; NX],
+    steer: &SteerGeometry,
+    i: usize,
+    scratch: &mut ContactScratch,
+    dx: &mut State,
+) -> WheelTerms {
+    let ez = Vector3::z();
+    let (mw, is, it) = (
+        model.wheel_mass,
+        model.spin_inertia,
+        model.transverse_inertia,
+    );
+    let (rmat, v, w) = (&body.rmat, body.v, body.w);
+    let s = st[SUSP + i];
+    let sdot = st[SUSP_RATE + i];
+    let spin = st[SPIN_RATE + i];
+    let c = model.attach[i] + ez * s;
+    let axle = steer.axle[i];
+    let steer_rate = steer.wheel_rate[i];
+    let vi = v + w.cross(&c) + ez * sdot;
+    let wi = w + ez * steer_rate + axle * spin;
+    // Wheel inertia tensor in body axes: I_t on the transverse plane, I_s along the axle.
+    // J_i v = I_t v + (I_s - I_t)(â·v) â, without forming the tensor.
+    let ji = |u: &Vector3<f64>| u * it + axle * ((is - it) * axle.dot(u));
+    let a_bias = w.cross(&(ez * sdot)) + w.cross(&vi);
+    let alpha_bias = w.cross(&wi) + ez.cross(&axle) * (spin * steer_rate);
+    let gyro_torque = wi.cross(&ji(&wi));
+
+    // Ground force on the wheel, in body axes, and its moment about the wheel centre.
+    let centre_world = body.pos + rmat * c;
+    let axle_world = rmat * axle;
+    let vel_world = rmat * vi;
+    let omega_world = rmat * wi;
+    let ground = wheel_ground_force(
+        model,
+        terrain,
+        i,
+        &centre_world,
+        &axle_world,
+        &vel_world,
+        &omega_world,
+        &[st[TIRE + 2 * i], st[TIRE + 2 * i + 1]],
+        scratch,
+    );
+    dx.0[TIRE + 2 * i] = ground.deflection_rate[0];
+    dx.0[TIRE + 2 * i + 1] = ground.deflection_rate[1];
+    let f_ground = rmat.transpose() * ground.force;
+    let t_ground = rmat.transpose() * ground.moment;
+
+    let f_tilde = f_ground + body.g_body * mw - a_bias * mw;
+    let t_tilde = t_ground - ji(&alpha_bias) - gyro_torque;
+    let (q_susp, damping_slope) = suspension_generalised_force(model, i, s, sdot);
+    WheelTerms {
+        centre: c,
+        axle,
+        f_tilde,
+        t_tilde,
+        f_travel: f_tilde.dot(&ez) + q_susp,
+        f_spin: t_tilde.dot(&axle),
+        // The damper's quadratic term makes the travel mode stiff at speed: its rate
+        // (41 + 148 |ṡ|) / m_w passes 1 / dt (2 ms, 0.2 kg wheel) above |ṡ| = 0.4 m/s and the
+        // midpoint rule's limit 2 / dt above 1.1 m/s, which a wheel leaving fractal ground
+        // reaches; the unresolved part is taken at the end of the step.
+        travel_mass: mw + scratch.dt * unresolved_slope(damping_slope, mw, scratch.dt),
+        suspension_force: -q_susp,
+        ground,
+    }
+}
+
+/// The eight scalar DOFs of M u̇ = f, by wheel: the centre c_i and axle â_i (their coupling
+/// to the body), the travel rows f_s_i and masses (with the implicit damping's share), and the
+/// spin rows f_Ω_i (with the drive torques once they are added).
+struct WheelRows {
+    centre: [Vector3<f64>; WHEELS],
+    axle: [Vector3<f64>; WHEELS],
+    f_travel: [f64; WHEELS],
+    travel_mass: [f64; WHEELS],
+    f_spin: [f64; WHEELS],
+}
+
+/// What the body rows of M u̇ = f collect from the wheels and the body: M_ωω, Σ c_i (for
+/// M_vω), and the rows f_v and f_ω.
+struct BodyRows {
+    m_ww: Matrix3<f64>,
+    sum_c: Vector3<f64>,
+    f_v: Vector3<f64>,
+    f_w: Vector3<f64>,
+}
+
+/// Solves M u̇ = f (module docs, "Solving") for the body's accelerations (v̇, ω̇) and writes
+/// the eight scalar DOFs' accelerations (s̈_i, Ω̇_i) into `dx`.
+#[inline(always)]
+fn solve_arrowhead(
+    model: &VehicleModel,
+    wheels: &WheelRows,
+    rows: &BodyRows,
+    dx: &mut State,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let (mut m_ww, sum_c, f_v, mut f_w) = (rows.m_ww, rows.sum_c, rows.f_v, rows.f_w);
+    let ez = Vector3::z();
+    let (mw, is) = (model.wheel_mass, model.spin_inertia);
+    // Schur complement of the eight scalar DOFs: with B_j = b_j u_j (u_s = (ẑ, c_i × ẑ) for a
+    // suspension, b = m_w; u_Ω = (0, â_i) for a spin, b = I_s) and diagonal mass d_j (b_j,
+    // plus the implicit damping's share on a travel DOF), B_j B_jᵀ / d_j = (b_j² / d_j) u_j u_jᵀ
+    // and B_j f_j / d_j = (b_j / d_j) u_j f_j. Only the z row and column of the translational
+    // block and the rotational block change, so they are accumulated as such.
+    let mut travel_ratio = [1.0; WHEELS];
+    let (mut m_z, mut m_zw) = (0.0, Vector3::zeros());
+    let mut rhs_z = f_v.z;
+    for (i, ratio) in travel_ratio.iter_mut().enumerate() {
+        let cz = wheels.centre[i].cross(&ez);
+        if wheels.travel_mass[i] != mw {
+            *ratio = mw / wheels.travel_mass[i];
+        }
+        let (m, f) = (mw * *ratio, wheels.f_travel[i] * *ratio);
+        let a = wheels.axle[i];
+        m_z += m;
+        m_zw += cz * m;
+        m_ww -= cz * (cz.transpose() * m) + a * (a.transpose() * is);
+        rhs_z -= f;
+        f_w -= cz * f + a * wheels.f_spin[i];
+    }
+    let mut m_vw = -skew(&sum_c) * mw;
+    m_vw.row_mut(2).sub_assign(&m_zw.transpose());
+    let mut a_block = Matrix6::zeros();
+    a_block
+        .fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(Matrix3::identity() * model.total_mass()));
+    a_block[(2, 2)] -= m_z;
+    a_block.fixed_view_mut::<3, 3>(0, 3).copy_from(&m_vw);
+    a_block
+        .fixed_view_mut::<3, 3>(3, 0)
+        .copy_from(&m_vw.transpose());
+    a_block.fixed_view_mut::<3, 3>(3, 3).copy_from(&m_ww);
+    let rhs = Vector6::new(f_v.x, f_v.y, rhs_z, f_w.x, f_w.y, f_w.z);
+    let body_acc = Cholesky::new_unchecked(a_block).solve(&rhs);
+    let vdot = Vector3::new(body_acc[0], body_acc[1], body_acc[2]);
+    let wdot = Vector3::new(body_acc[3], body_acc[4], body_acc[5]);
+    for (i, ratio) in travel_ratio.iter().enumerate() {
+        let cz = wheels.centre[i].cross(&ez);
+        dx.0[SUSP_RATE + i] = (wheels.f_travel[i] / mw - vdot.z - cz.dot(&wdot)) * ratio;
+        dx.0[SPIN_RATE + i] = wheels.f_spin[i] / is - wheels.axle[i].dot(&wdot);
+    }
+    (vdot, wdot)
+}
+
+/// Writes the body's kinematic rates into `dx`: ṗ = R v (world), q̇ = q ⊗ (0, ω) / 2, and
+/// the accelerations v̇, ω̇.
+#[inline(always)]
+fn write_body_rates(
+    st: &[f64; NX],
+    body: &BodyFrame,
+    vdot: &Vector3<f64>,
+    wdot: &Vector3<f64>,
+    dx: &mut State,
+) {
+    let w = body.w;
+    let pdot = body.rmat * body.v;
+    let qv = nalgebra::Quaternion::new(0.0, w.x, w.y, w.z);
+    let qdot =
+        nalgebra::Quaternion::new(st[QUAT], st[QUAT + 1], st[QUAT + 2], st[QUAT + 3]) * qv * 0.5;
+    for k in 0..3 {
+        dx.0[POS + k] = pdot[k];
+        dx.0[VEL + k] = vdot[k];
+        dx.0[OMEGA + k] = wdot[k];
+    }
+    dx.0[QUAT] = qdot.w;
+    dx.0[QUAT + 1] = qdot.i;
+    dx.0[QUAT + 2] = qdot.j;
+    dx.0[QUAT + 3] = qdot.k;
+}
+
 /// Evaluates the state derivative `dx` at state `x`. Returns the outputs of the evaluation.
 pub fn derivatives<S: Surface + ?Sized>(
     model: &VehicleModel,
@@ -153,104 +382,52 @@ pub fn derivatives<S: Surface + ?Sized>(
     dx: &mut State,
 ) -> Outputs {
     let st = &x.0;
-    let q = UnitQuaternion::new_normalize(nalgebra::Quaternion::new(
-        st[QUAT],
-        st[QUAT + 1],
-        st[QUAT + 2],
-        st[QUAT + 3],
-    ));
-    let rot = q.to_rotation_matrix();
-    let rmat = rot.matrix();
-    let pos = Vector3::new(st[POS], st[POS + 1], st[POS + 2]);
-    let v = Vector3::new(st[VEL], st[VEL + 1], st[VEL + 2]);
-    let w = Vector3::new(st[OMEGA], st[OMEGA + 1], st[OMEGA + 2]);
-    let g_body = rmat.transpose() * Vector3::new(0.0, 0.0, -GRAVITY);
-    let ez = Vector3::z();
-
+    let body = BodyFrame::of(st);
+    let (v, w) = (body.v, body.w);
     let mw = model.wheel_mass;
     let is = model.spin_inertia;
     let it = model.transverse_inertia;
     let steer = steer_geometry(model, st[STEER], inputs.steer_command);
     let mut out = Outputs::default();
+
+    // The wheels' terms, summed into the body rows of f and the body block of M.
     let mut f_v = Vector3::zeros();
     let mut f_w = Vector3::zeros();
-    let mut a_block = Matrix6::zeros();
-    let m_total = model.total_mass();
     let mut sum_c = Vector3::zeros();
     let mut m_ww = model.body_inertia;
-    let mut f_s = [0.0; WHEELS];
-    let mut f_spin = [0.0; WHEELS];
-    let mut travel_mass = [mw; WHEELS];
-    let mut axles = [Vector3::zeros(); WHEELS];
-    let mut centres = [Vector3::zeros(); WHEELS];
-
+    let mut wheels = WheelRows {
+        centre: [Vector3::zeros(); WHEELS],
+        axle: [Vector3::zeros(); WHEELS],
+        f_travel: [0.0; WHEELS],
+        travel_mass: [mw; WHEELS],
+        f_spin: [0.0; WHEELS],
+    };
     for i in 0..WHEELS {
-        let s = st[SUSP + i];
-        let sdot = st[SUSP_RATE + i];
-        let spin = st[SPIN_RATE + i];
-        let c = model.attach[i] + ez * s;
-        let axle = steer.axle[i];
-        let steer_rate = steer.wheel_rate[i];
-        let vi = v + w.cross(&c) + ez * sdot;
-        let wi = w + ez * steer_rate + axle * spin;
-        // Wheel inertia tensor in body axes: I_t on the transverse plane, I_s along the axle.
-        // J_i v = I_t v + (I_s - I_t)(â·v) â, without forming the tensor.
-        let ji = |u: &Vector3<f64>| u * it + axle * ((is - it) * axle.dot(u));
-        let a_bias = w.cross(&(ez * sdot)) + w.cross(&vi);
-        let alpha_bias = w.cross(&wi) + ez.cross(&axle) * (spin * steer_rate);
-        let gyro_torque = wi.cross(&ji(&wi));
-
-        // Ground force on the wheel, in body axes, and its moment about the wheel centre.
-        let centre_world = pos + rmat * c;
-        let axle_world = rmat * axle;
-        let vel_world = rmat * vi;
-        let omega_world = rmat * wi;
-        let ground = wheel_ground_force(
-            model,
-            terrain,
-            i,
-            &centre_world,
-            &axle_world,
-            &vel_world,
-            &omega_world,
-            &[st[TIRE + 2 * i], st[TIRE + 2 * i + 1]],
-            scratch,
-        );
-        dx.0[TIRE + 2 * i] = ground.deflection_rate[0];
-        dx.0[TIRE + 2 * i + 1] = ground.deflection_rate[1];
+        let wheel = wheel_terms(model, terrain, &body, st, &steer, i, scratch, dx);
+        let ground = &wheel.ground;
         out.normal_force[i] = ground.normal_force;
         out.tire_force[i] = ground.tangential;
         out.slip[i] = ground.slip;
         out.contact_point[i] = ground.point;
-        let f_ground = rmat.transpose() * ground.force;
-        let t_ground = rmat.transpose() * ground.moment;
-
-        let f_tilde = f_ground + g_body * mw - a_bias * mw;
-        let t_tilde = t_ground - ji(&alpha_bias) - gyro_torque;
-        f_v += f_tilde;
-        f_w += c.cross(&f_tilde) + t_tilde;
-        let (q_susp, damping_slope) = suspension_generalised_force(model, i, s, sdot);
-        // The damper's quadratic term makes the travel mode stiff at speed: its rate
-        // (41 + 148 |ṡ|) / m_w passes 1 / dt (2 ms, 0.2 kg wheel) above |ṡ| = 0.4 m/s and the
-        // midpoint rule's limit 2 / dt above 1.1 m/s, which a wheel leaving fractal ground
-        // reaches; the unresolved part is taken at the end of the step.
-        travel_mass[i] = mw + scratch.dt * unresolved_slope(damping_slope, mw, scratch.dt);
-        out.suspension_force[i] = -q_susp;
-        f_s[i] = f_tilde.dot(&ez) + q_susp;
-        f_spin[i] = t_tilde.dot(&axle);
-
+        out.suspension_force[i] = wheel.suspension_force;
+        let (c, axle) = (wheel.centre, wheel.axle);
+        f_v += wheel.f_tilde;
+        f_w += c.cross(&wheel.f_tilde) + wheel.t_tilde;
+        wheels.travel_mass[i] = wheel.travel_mass;
+        wheels.f_travel[i] = wheel.f_travel;
+        wheels.f_spin[i] = wheel.f_spin;
         sum_c += c;
         m_ww += axle * axle.transpose() * (is - it)
             + Matrix3::identity() * (it + c.norm_squared() * mw)
             - c * c.transpose() * mw;
-        axles[i] = axle;
-        centres[i] = c;
-
-        dx.0[SUSP + i] = sdot;
-        dx.0[SPIN + i] = spin;
+        wheels.axle[i] = axle;
+        wheels.centre[i] = c;
+        dx.0[SUSP + i] = st[SUSP_RATE + i];
+        dx.0[SPIN + i] = st[SPIN_RATE + i];
     }
 
     // Drive or brake torques on the rear wheels; the brake sees the wheels' other torques.
+    let f_spin = &mut wheels.f_spin;
     let lead = |i: usize| SpinLead {
         other_torque: f_spin[i],
         inertia: is,
@@ -268,70 +445,22 @@ pub fn derivatives<S: Surface + ?Sized>(
 
     // Body: gravity, chassis contact, and its own bias terms.
     let (f_chassis, t_chassis, chassis_peak) = if model.effects.chassis_contact {
-        chassis_contact(model, terrain, &pos, rmat, &v, &w, scratch)
+        chassis_contact(model, terrain, &body.pos, &body.rmat, &v, &w, scratch)
     } else {
         (Vector3::zeros(), Vector3::zeros(), 0.0)
     };
     out.chassis_force = chassis_peak;
-    f_v += g_body * model.body_mass + f_chassis - w.cross(&v) * model.body_mass;
+    f_v += body.g_body * model.body_mass + f_chassis - w.cross(&v) * model.body_mass;
     f_w += t_chassis - w.cross(&(model.body_inertia * w));
 
-    // Schur complement of the eight scalar DOFs: with B_j = b_j u_j (u_s = (ẑ, c_i × ẑ) for a
-    // suspension, b = m_w; u_Ω = (0, â_i) for a spin, b = I_s) and diagonal mass d_j (b_j,
-    // plus the implicit damping's share on a travel DOF), B_j B_jᵀ / d_j = (b_j² / d_j) u_j u_jᵀ
-    // and B_j f_j / d_j = (b_j / d_j) u_j f_j. Only the z row and column of the translational
-    // block and the rotational block change, so they are accumulated as such.
-    let mut travel_ratio = [1.0; WHEELS];
-    let (mut m_z, mut m_zw) = (0.0, Vector3::zeros());
-    let mut rhs_z = f_v.z;
-    for i in 0..WHEELS {
-        let cz = centres[i].cross(&ez);
-        if travel_mass[i] != mw {
-            travel_ratio[i] = mw / travel_mass[i];
-        }
-        let (m, f) = (mw * travel_ratio[i], f_s[i] * travel_ratio[i]);
-        let a = axles[i];
-        m_z += m;
-        m_zw += cz * m;
-        m_ww -= cz * (cz.transpose() * m) + a * (a.transpose() * is);
-        rhs_z -= f;
-        f_w -= cz * f + a * f_spin[i];
-    }
-    let mut m_vw = -skew(&sum_c) * mw;
-    m_vw.row_mut(2).sub_assign(&m_zw.transpose());
-    a_block
-        .fixed_view_mut::<3, 3>(0, 0)
-        .copy_from(&(Matrix3::identity() * m_total));
-    a_block[(2, 2)] -= m_z;
-    a_block.fixed_view_mut::<3, 3>(0, 3).copy_from(&m_vw);
-    a_block
-        .fixed_view_mut::<3, 3>(3, 0)
-        .copy_from(&m_vw.transpose());
-    a_block.fixed_view_mut::<3, 3>(3, 3).copy_from(&m_ww);
-    let rhs = Vector6::new(f_v.x, f_v.y, rhs_z, f_w.x, f_w.y, f_w.z);
-    let body_acc = Cholesky::new_unchecked(a_block).solve(&rhs);
-    let vdot = Vector3::new(body_acc[0], body_acc[1], body_acc[2]);
-    let wdot = Vector3::new(body_acc[3], body_acc[4], body_acc[5]);
-    for i in 0..WHEELS {
-        let cz = centres[i].cross(&ez);
-        dx.0[SUSP_RATE + i] = (f_s[i] / mw - vdot.z - cz.dot(&wdot)) * travel_ratio[i];
-        dx.0[SPIN_RATE + i] = f_spin[i] / is - axles[i].dot(&wdot);
-    }
-
-    // Kinematics.
-    let pdot = rmat * v;
-    let qv = nalgebra::Quaternion::new(0.0, w.x, w.y, w.z);
-    let qdot =
-        nalgebra::Quaternion::new(st[QUAT], st[QUAT + 1], st[QUAT + 2], st[QUAT + 3]) * qv * 0.5;
-    for k in 0..3 {
-        dx.0[POS + k] = pdot[k];
-        dx.0[VEL + k] = vdot[k];
-        dx.0[OMEGA + k] = wdot[k];
-    }
-    dx.0[QUAT] = qdot.w;
-    dx.0[QUAT + 1] = qdot.i;
-    dx.0[QUAT + 2] = qdot.j;
-    dx.0[QUAT + 3] = qdot.k;
+    let rows = BodyRows {
+        m_ww,
+        sum_c,
+        f_v,
+        f_w,
+    };
+    let (vdot, wdot) = solve_arrowhead(model, &wheels, &rows, dx);
+    write_body_rates(st, &body, &vdot, &wdot, dx);
     dx.0[STEER] = steer.servo_rate;
 
     // Accelerometer: specific force at the mount point.
@@ -339,14 +468,14 @@ pub fn derivatives<S: Surface + ?Sized>(
         return out;
     }
     let a_cg = vdot + w.cross(&v);
+    let g = body.g_body;
     out.specific_force = specific_force_at_point(
         [a_cg.x, a_cg.y, a_cg.z],
         [w.x, w.y, w.z],
         [wdot.x, wdot.y, wdot.z],
-        [g_body.x, g_body.y, g_body.z],
+        [g.x, g.y, g.z],
         model.params.accelerometer.mount,
     );
-    debug_assert_eq!(dx.0.len(), NX);
     out
 }
 
@@ -360,16 +489,9 @@ pub fn mechanical_energy<S: Surface + ?Sized>(
     scratch: &mut ContactScratch,
 ) -> f64 {
     let st = &x.0;
-    let q = UnitQuaternion::new_normalize(nalgebra::Quaternion::new(
-        st[QUAT],
-        st[QUAT + 1],
-        st[QUAT + 2],
-        st[QUAT + 3],
-    ));
-    let rmat = *q.to_rotation_matrix().matrix();
-    let pos = Vector3::new(st[POS], st[POS + 1], st[POS + 2]);
-    let v = Vector3::new(st[VEL], st[VEL + 1], st[VEL + 2]);
-    let w = Vector3::new(st[OMEGA], st[OMEGA + 1], st[OMEGA + 2]);
+    let BodyFrame {
+        rmat, pos, v, w, ..
+    } = BodyFrame::of(st);
     let ez = Vector3::z();
     let p = &model.params;
     let steer = steer_geometry(model, st[STEER], st[STEER]);
