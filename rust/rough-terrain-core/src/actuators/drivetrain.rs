@@ -380,7 +380,6 @@ impl DriveEffects {
     /// [`rear_wheel_torques`] under these effects; the nominal function when
     /// [`DriveEffects::is_nominal`].
     #[inline]
-    #[allow(dead_code)] // TEMPORARY: the equations of motion call it once the split lands.
     pub fn rear_wheel_torques(
         &self,
         command: DriveCommand,

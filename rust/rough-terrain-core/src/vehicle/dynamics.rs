@@ -43,17 +43,28 @@
 //! # What is neglected, and why
 //! The wheel's steering acceleration δ̈_i ẑ: its reaction is I_t δ̈ ≤ 0.0003 kg·m² × ~150 rad/s²
 //! ≈ 5e-5 N·m on the body, below the resolution of anything the thesis measures. Rolling
-//! resistance is neglected as in section 2.2.
+//! resistance is neglected as in section 2.2 (it is an unmodelled effect, off by default).
+//!
+//! # Unmodelled effects
+//! The hooks of `crate::unmodelled`, each skipped when its parameters are 0: the spring's free
+//! play and progressive rate and the damper's friction in the suspension force (the friction's
+//! slope with the damper's through the implicit treatment), drivetrain drag on each spin (an
+//! internal torque between wheel and body, like the drive), aerodynamic drag on the body at
+//! its CG, the drive's effects in the rear-wheel torques, and the lever arm in the point the
+//! specific force is taken at; the tire, terrain and steering effects act in `vehicle::wheel`.
 
 use std::ops::SubAssign;
 
 use nalgebra::{Cholesky, Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
-use crate::actuators::{rear_wheel_torques, DriveCommand, SpinLead};
+use crate::actuators::{DriveCommand, SpinLead};
 use crate::numerics::unresolved_slope;
 use crate::params::GRAVITY;
 use crate::sensors::specific_force_at_point;
 use crate::terrain::Surface;
+use crate::unmodelled::{
+    smooth_sign, spring_energy, spring_force, SPIN_SIGN_SCALE, TRAVEL_SIGN_SCALE,
+};
 use crate::vehicle::model::{damping_ramp, VehicleModel};
 use crate::vehicle::state::{
     State, NX, OMEGA, POS, QUAT, RL, RR, SPIN, SPIN_RATE, STEER, SUSP, SUSP_RATE, TIRE, VEL, WHEELS,
@@ -113,10 +124,19 @@ fn skew(c: &Vector3<f64>) -> Matrix3<f64> {
 #[inline]
 fn suspension_generalised_force(model: &VehicleModel, i: usize, s: f64, sdot: f64) -> (f64, f64) {
     let p = &model.params.suspension;
+    let un = &model.params.unmodelled;
     let damping = model.effects.suspension_damping;
     // A coil spring seated at both ends cannot pull: the force stops at zero at free length.
-    let spring = (p.stiffness * (s + model.spring_preload[i])).max(0.0);
-    let (damper, mut slope) = if damping {
+    // (With the free play and the progressive rate, `spring_force`; without, the same bits.)
+    let spring = spring_force(
+        p.stiffness,
+        model.spring_preload[i],
+        s,
+        un.suspension_free_play.gap,
+        un.progressive_spring.beta,
+        p.travel_compression,
+    );
+    let (mut damper, mut slope) = if damping {
         (
             p.damping_linear * sdot + p.damping_quadratic * sdot * sdot.abs(),
             p.damping_linear + 2.0 * p.damping_quadratic * sdot.abs(),
@@ -124,6 +144,12 @@ fn suspension_generalised_force(model: &VehicleModel, i: usize, s: f64, sdot: f6
     } else {
         (0.0, 0.0)
     };
+    let friction = un.damper_friction.force;
+    if damping && friction != 0.0 {
+        let (sign, rate) = smooth_sign(sdot, TRAVEL_SIGN_SCALE);
+        damper += friction * sign;
+        slope += friction * rate;
+    }
     let stop_c = if damping { p.stop_damping } else { 0.0 };
     let mut stop = 0.0;
     let over = if s > p.travel_compression {
@@ -242,6 +268,7 @@ fn wheel_terms<S: Surface + ?Sized>(
         &vel_world,
         &omega_world,
         &[st[TIRE + 2 * i], st[TIRE + 2 * i + 1]],
+        [st[SPIN + i], spin],
         scratch,
     );
     dx.0[TIRE + 2 * i] = ground.deflection_rate[0];
@@ -252,13 +279,18 @@ fn wheel_terms<S: Surface + ?Sized>(
     let f_tilde = f_ground + body.g_body * mw - a_bias * mw;
     let t_tilde = t_ground - ji(&alpha_bias) - gyro_torque;
     let (q_susp, damping_slope) = suspension_generalised_force(model, i, s, sdot);
+    let mut f_spin = t_tilde.dot(&axle);
+    let drag = &model.params.unmodelled.drivetrain_drag;
+    if drag.coulomb != 0.0 || drag.viscous != 0.0 {
+        f_spin -= drag.coulomb * smooth_sign(spin, SPIN_SIGN_SCALE).0 + drag.viscous * spin;
+    }
     WheelTerms {
         centre: c,
         axle,
         f_tilde,
         t_tilde,
         f_travel: f_tilde.dot(&ez) + q_susp,
-        f_spin: t_tilde.dot(&axle),
+        f_spin,
         // The damper's quadratic term makes the travel mode stiff at speed: its rate
         // (41 + 148 |ṡ|) / m_w passes 1 / dt (2 ms, 0.2 kg wheel) above |ṡ| = 0.4 m/s and the
         // midpoint rule's limit 2 / dt above 1.1 m/s, which a wheel leaving fractal ground
@@ -433,7 +465,7 @@ pub fn derivatives<S: Surface + ?Sized>(
         inertia: is,
         horizon: scratch.dt,
     };
-    let [t_rl, t_rr] = rear_wheel_torques(
+    let [t_rl, t_rr] = model.drive_effects.rear_wheel_torques(
         inputs.drive,
         [st[SPIN_RATE + RL], st[SPIN_RATE + RR]],
         st[VEL],
@@ -452,6 +484,9 @@ pub fn derivatives<S: Surface + ?Sized>(
     out.chassis_force = chassis_peak;
     f_v += body.g_body * model.body_mass + f_chassis - w.cross(&v) * model.body_mass;
     f_w += t_chassis - w.cross(&(model.body_inertia * w));
+    if model.aero_coefficient != 0.0 {
+        f_v -= v * (model.aero_coefficient * v.norm());
+    }
 
     let rows = BodyRows {
         m_ww,
@@ -474,14 +509,16 @@ pub fn derivatives<S: Surface + ?Sized>(
         [w.x, w.y, w.z],
         [wdot.x, wdot.y, wdot.z],
         [g.x, g.y, g.z],
-        model.params.accelerometer.mount,
+        model.accel_mount,
     );
     out
 }
 
 /// Mechanical energy of the robot, J: kinetic energy of the five bodies plus the potential of
-/// gravity, the suspension springs and stops, and the tire springs (the conserved quantity of
-/// the undamped, frictionless model, checked by the energy test).
+/// gravity, the suspension springs (with their free play and progressive rate) and stops, and
+/// the tire springs (the conserved quantity of the undamped, frictionless model, checked by
+/// the energy test; the tire's potential is the linear spring's, without the unmodelled
+/// stiffening, compliances or runout).
 pub fn mechanical_energy<S: Surface + ?Sized>(
     model: &VehicleModel,
     terrain: &S,
@@ -509,10 +546,15 @@ pub fn mechanical_energy<S: Surface + ?Sized>(
         let centre = pos + rmat * c;
         e += 0.5 * model.wheel_mass * vi.norm_squared() + 0.5 * wi.dot(&(ji * wi));
         e += model.wheel_mass * GRAVITY * centre.z;
-        let compression = s + model.spring_preload[i];
-        if compression > 0.0 {
-            e += 0.5 * p.suspension.stiffness * compression * compression;
-        }
+        let un = &p.unmodelled;
+        e += spring_energy(
+            p.suspension.stiffness,
+            model.spring_preload[i],
+            s,
+            un.suspension_free_play.gap,
+            un.progressive_spring.beta,
+            p.suspension.travel_compression,
+        );
         let over = (s - p.suspension.travel_compression).max(0.0)
             + (-p.suspension.travel_extension - s).max(0.0);
         e += 0.5 * p.suspension.stop_stiffness * over * over;

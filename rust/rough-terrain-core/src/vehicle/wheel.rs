@@ -1,6 +1,11 @@
 //! Forces between the robot and the ground: tire normal force (linear spring-damper along the
 //! local contact normal, section 2.2), tire tangential forces (Magic Formula, section 2.3.1),
 //! chassis-terrain collision, and the steering geometry that orients the front wheels.
+//!
+//! Unmodelled effects here (`crate::unmodelled`, each skipped at 0): the wheel's runout in its
+//! contact radius (and the radius's rate in the penetration rate), the stiffening tire and the
+//! ground's and obstacles' compliances in the normal force, rolling resistance as a moment on
+//! the spin, and the steering offset before the linkage.
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -10,6 +15,9 @@ use crate::numerics::fastmath;
 use crate::terrain::{PatchFeatures, WheelProbe};
 use crate::terrain::{Surface, WheelContact};
 use crate::tire::{ContactVelocity, SlipState};
+use crate::unmodelled::{
+    runout, smooth_sign, stiffening_force, tire_normal_stiffness, SPIN_SIGN_SCALE,
+};
 use crate::vehicle::model::{damping_ramp, VehicleModel};
 use crate::vehicle::state::{FL, FR, RR, WHEELS};
 
@@ -166,7 +174,10 @@ pub struct SteerGeometry {
 pub fn steer_geometry(model: &VehicleModel, delta: f64, command: f64) -> SteerGeometry {
     let p = &model.params;
     let rate = servo_rate(delta, command, &p.steering);
-    let (left, right) = ackermann_direction_cosines(delta, &p.geometry);
+    // The linkage sees the servo angle plus the trim error (unmodelled.steering_offset).
+    let offset = p.unmodelled.steering_offset.angle;
+    let linkage = if offset == 0.0 { delta } else { delta + offset };
+    let (left, right) = ackermann_direction_cosines(linkage, &p.geometry);
     let mut axle = [Vector3::y(); WHEELS];
     axle[FL] = Vector3::new(-left[0], left[1], 0.0);
     axle[FR] = Vector3::new(-right[0], right[1], 0.0);
@@ -201,7 +212,8 @@ pub struct GroundForce {
 
 /// Tire forces on a wheel with centre `centre`, axle `axle` (unit), centre velocity `vel` and
 /// wheel angular velocity `omega`, all world axes; `slip_state` holds the tire's transient
-/// slips (κ′, tan α′).
+/// slips (κ′, tan α′), `spin` the wheel's spin angle and rate (rad, rad/s: the runout's phase
+/// and the rolling resistance's sign).
 ///
 /// Contact frame (ISO-W): x̂ = normalize(â × n) along the wheel heading in the ground plane,
 /// ŷ = n × x̂, n the contact normal. The slip velocities are those of the wheel material at the
@@ -225,9 +237,20 @@ pub fn wheel_ground_force<S: Surface + ?Sized>(
     vel: &Vector3<f64>,
     omega: &Vector3<f64>,
     slip_state: &[f64; 2],
+    spin: [f64; 2],
     scratch: &mut ContactScratch,
 ) -> GroundForce {
     let p = &model.params;
+    let un = &p.unmodelled;
+    // An out-of-round wheel meets the ground with the radius r0 + e cos(θ + φ), which moves at
+    // -e sin(θ + φ) Ω.
+    let e = un.wheel_out_of_round.runout;
+    let (radius, radius_rate) = if e == 0.0 {
+        (p.wheel.radius, 0.0)
+    } else {
+        let (dr, rate) = runout(e, wheel, spin[0], spin[1]);
+        (p.wheel.radius + dr, rate)
+    };
     let state = SlipState {
         kappa: slip_state[0],
         tan_alpha: slip_state[1],
@@ -241,32 +264,55 @@ pub fn wheel_ground_force<S: Surface + ?Sized>(
         out.deflection_rate = [rate.kappa, rate.tan_alpha];
     };
     let right_side = wheel == FR || wheel == RR;
-    let Some(c) = scratch.wheel_contact(
-        terrain,
-        wheel,
-        *centre,
-        *axle,
-        vel,
-        p.wheel.radius,
-        p.wheel.width,
-    ) else {
+    let Some(c) = scratch.wheel_contact(terrain, wheel, *centre, *axle, vel, radius, p.wheel.width)
+    else {
         airborne(&mut out);
         return out;
     };
     let n = c.normal;
-    let pen_rate = -vel.dot(&n);
+    let pen_rate = if e == 0.0 {
+        -vel.dot(&n)
+    } else {
+        radius_rate - vel.dot(&n)
+    };
     let damping = if model.effects.tire_damping {
         p.tire.damping
     } else {
         0.0
     };
-    let fz = (p.tire.stiffness * c.penetration + damping_ramp(c.penetration) * damping * pen_rate)
-        .max(0.0);
+    let (gamma, c_ground, c_obstacle) = (
+        un.tire_stiffening.gamma,
+        un.ground_compliance.compliance,
+        un.obstacle_compliance.compliance,
+    );
+    let spring = if gamma == 0.0 && c_ground == 0.0 && c_obstacle == 0.0 {
+        p.tire.stiffness * c.penetration
+    } else {
+        // The ground (and an obstacle's surface under the contact) in series with the tire,
+        // then the stiffening law on the effective stiffness.
+        let compliance = if c_obstacle != 0.0 && terrain.on_obstacle(c.point.x, c.point.y) {
+            c_ground + c_obstacle
+        } else {
+            c_ground
+        };
+        let k = tire_normal_stiffness(p.tire.stiffness, compliance);
+        if gamma == 0.0 {
+            k * c.penetration
+        } else {
+            stiffening_force(k, c.penetration, gamma)
+        }
+    };
+    let fz = (spring + damping_ramp(c.penetration) * damping * pen_rate).max(0.0);
     out.normal_force = fz;
     out.point = [c.point.x, c.point.y, c.point.z];
     let lever = c.point - centre;
     let mut force = n * fz;
     let mut moment = lever.cross(&force);
+    let f_r = un.rolling_resistance.coefficient;
+    if f_r != 0.0 {
+        // The rolling resistance: a moment -f_r F_z r0 sgn(Ω) about the axle.
+        moment -= axle * (f_r * fz * p.wheel.radius * smooth_sign(spin[1], SPIN_SIGN_SCALE).0);
+    }
     if !(model.effects.tire_friction && fz > 0.0) {
         airborne(&mut out);
     } else {
