@@ -226,7 +226,7 @@ impl DriveCommand {
 /// body's forward velocity, m/s (used by [`DriveCommand::SpeedControl`] only); `lead` what the
 /// brake knows of each wheel (used by [`DriveCommand::LockRear`] only). The motor sees
 /// the differential speed, the mean of the two wheel speeds; its torque is split equally.
-#[inline]
+#[inline(always)]
 pub fn rear_wheel_torques(
     command: DriveCommand,
     omega_rear: [f64; 2],
@@ -378,8 +378,9 @@ impl DriveEffects {
     }
 
     /// [`rear_wheel_torques`] under these effects; the nominal function when
-    /// [`DriveEffects::is_nominal`].
-    #[inline]
+    /// [`DriveEffects::is_nominal`]. Out of line: the nominal model calls the nominal one.
+    #[cold]
+    #[inline(never)]
     pub fn rear_wheel_torques(
         &self,
         command: DriveCommand,

@@ -20,7 +20,7 @@ mod steering;
 pub use drivetrain::DriveCommand;
 pub use steering::kinematic_turn_radius;
 
-pub(crate) use drivetrain::{CommandDelay, DriveEffects, SpinLead};
+pub(crate) use drivetrain::{rear_wheel_torques, CommandDelay, DriveEffects, SpinLead};
 pub(crate) use steering::{
     ackermann_direction_cosines, servo_rate, steer_command_from_normalized, step_steer_command,
 };

@@ -57,7 +57,7 @@ use std::ops::SubAssign;
 
 use nalgebra::{Cholesky, Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
-use crate::actuators::{DriveCommand, SpinLead};
+use crate::actuators::{rear_wheel_torques, DriveCommand, SpinLead};
 use crate::numerics::unresolved_slope;
 use crate::params::GRAVITY;
 use crate::sensors::specific_force_at_point;
@@ -65,7 +65,7 @@ use crate::terrain::Surface;
 use crate::unmodelled::{
     smooth_sign, spring_energy, spring_force, SPIN_SIGN_SCALE, TRAVEL_SIGN_SCALE,
 };
-use crate::vehicle::model::{damping_ramp, VehicleModel};
+use crate::vehicle::model::{damping_ramp, hook, VehicleModel};
 use crate::vehicle::state::{
     State, NX, OMEGA, POS, QUAT, RL, RR, SPIN, SPIN_RATE, STEER, SUSP, SUSP_RATE, TIRE, VEL, WHEELS,
 };
@@ -122,20 +122,23 @@ fn skew(c: &Vector3<f64>) -> Matrix3<f64> {
 /// compression): negative when the spring pushes the wheel down. Returns Q and its damping
 /// slope -∂Q/∂ṡ ≥ 0 (damper and stop damping), N·s/m.
 #[inline]
-fn suspension_generalised_force(model: &VehicleModel, i: usize, s: f64, sdot: f64) -> (f64, f64) {
+fn suspension_generalised_force(
+    model: &VehicleModel,
+    hooks: u16,
+    i: usize,
+    s: f64,
+    sdot: f64,
+) -> (f64, f64) {
     let p = &model.params.suspension;
     let un = &model.params.unmodelled;
     let damping = model.effects.suspension_damping;
     // A coil spring seated at both ends cannot pull: the force stops at zero at free length.
     // (With the free play and the progressive rate, `spring_force`; without, the same bits.)
-    let spring = spring_force(
-        p.stiffness,
-        model.spring_preload[i],
-        s,
-        un.suspension_free_play.gap,
-        un.progressive_spring.beta,
-        p.travel_compression,
-    );
+    let spring = if hooks & hook::SPRING != 0 {
+        unmodelled_spring(model, i, s)
+    } else {
+        (p.stiffness * (s + model.spring_preload[i])).max(0.0)
+    };
     let (mut damper, mut slope) = if damping {
         (
             p.damping_linear * sdot + p.damping_quadratic * sdot * sdot.abs(),
@@ -144,8 +147,8 @@ fn suspension_generalised_force(model: &VehicleModel, i: usize, s: f64, sdot: f6
     } else {
         (0.0, 0.0)
     };
-    let friction = un.damper_friction.force;
-    if damping && friction != 0.0 {
+    if damping && hooks & hook::DAMPER_FRICTION != 0 {
+        let friction = un.damper_friction.force;
         let (sign, rate) = smooth_sign(sdot, TRAVEL_SIGN_SCALE);
         damper += friction * sign;
         slope += friction * rate;
@@ -169,6 +172,22 @@ fn suspension_generalised_force(model: &VehicleModel, i: usize, s: f64, sdot: f6
         }
     }
     (-(spring + damper + stop), slope)
+}
+
+/// The spring force with the unmodelled free play and progressive rate (out of line: the
+/// nominal model never calls it).
+#[cold]
+#[inline(never)]
+fn unmodelled_spring(model: &VehicleModel, i: usize, s: f64) -> f64 {
+    let (p, un) = (&model.params.suspension, &model.params.unmodelled);
+    spring_force(
+        p.stiffness,
+        model.spring_preload[i],
+        s,
+        un.suspension_free_play.gap,
+        un.progressive_spring.beta,
+        p.travel_compression,
+    )
 }
 
 /// The body's pose and speeds read from the state: rotation body -> world, CG position
@@ -228,6 +247,7 @@ fn wheel_terms<S: Surface + ?Sized>(
     body: &BodyFrame,
     st: &[f64; NX],
     steer: &SteerGeometry,
+    hooks: u16,
     i: usize,
     scratch: &mut ContactScratch,
     dx: &mut State,
@@ -269,6 +289,7 @@ fn wheel_terms<S: Surface + ?Sized>(
         &omega_world,
         &[st[TIRE + 2 * i], st[TIRE + 2 * i + 1]],
         [st[SPIN + i], spin],
+        hooks,
         scratch,
     );
     dx.0[TIRE + 2 * i] = ground.deflection_rate[0];
@@ -278,10 +299,10 @@ fn wheel_terms<S: Surface + ?Sized>(
 
     let f_tilde = f_ground + body.g_body * mw - a_bias * mw;
     let t_tilde = t_ground - ji(&alpha_bias) - gyro_torque;
-    let (q_susp, damping_slope) = suspension_generalised_force(model, i, s, sdot);
+    let (q_susp, damping_slope) = suspension_generalised_force(model, hooks, i, s, sdot);
     let mut f_spin = t_tilde.dot(&axle);
-    let drag = &model.params.unmodelled.drivetrain_drag;
-    if drag.coulomb != 0.0 || drag.viscous != 0.0 {
+    if hooks & hook::DRIVETRAIN_DRAG != 0 {
+        let drag = &model.params.unmodelled.drivetrain_drag;
         f_spin -= drag.coulomb * smooth_sign(spin, SPIN_SIGN_SCALE).0 + drag.viscous * spin;
     }
     WheelTerms {
@@ -420,6 +441,7 @@ pub fn derivatives<S: Surface + ?Sized>(
     let is = model.spin_inertia;
     let it = model.transverse_inertia;
     let steer = steer_geometry(model, st[STEER], inputs.steer_command);
+    let hooks = model.hooks;
     let mut out = Outputs::default();
 
     // The wheels' terms, summed into the body rows of f and the body block of M.
@@ -435,7 +457,7 @@ pub fn derivatives<S: Surface + ?Sized>(
         f_spin: [0.0; WHEELS],
     };
     for i in 0..WHEELS {
-        let wheel = wheel_terms(model, terrain, &body, st, &steer, i, scratch, dx);
+        let wheel = wheel_terms(model, terrain, &body, st, &steer, hooks, i, scratch, dx);
         let ground = &wheel.ground;
         out.normal_force[i] = ground.normal_force;
         out.tire_force[i] = ground.tangential;
@@ -465,13 +487,25 @@ pub fn derivatives<S: Surface + ?Sized>(
         inertia: is,
         horizon: scratch.dt,
     };
-    let [t_rl, t_rr] = model.drive_effects.rear_wheel_torques(
-        inputs.drive,
-        [st[SPIN_RATE + RL], st[SPIN_RATE + RR]],
-        st[VEL],
-        &[lead(RL), lead(RR)],
-        &model.params.drive,
-    );
+    let omega_rear = [st[SPIN_RATE + RL], st[SPIN_RATE + RR]];
+    let leads = [lead(RL), lead(RR)];
+    let [t_rl, t_rr] = if hooks & hook::DRIVE != 0 {
+        model.drive_effects.rear_wheel_torques(
+            inputs.drive,
+            omega_rear,
+            st[VEL],
+            &leads,
+            &model.params.drive,
+        )
+    } else {
+        rear_wheel_torques(
+            inputs.drive,
+            omega_rear,
+            st[VEL],
+            &leads,
+            &model.params.drive,
+        )
+    };
     f_spin[RL] += t_rl;
     f_spin[RR] += t_rr;
 
@@ -484,7 +518,7 @@ pub fn derivatives<S: Surface + ?Sized>(
     out.chassis_force = chassis_peak;
     f_v += body.g_body * model.body_mass + f_chassis - w.cross(&v) * model.body_mass;
     f_w += t_chassis - w.cross(&(model.body_inertia * w));
-    if model.aero_coefficient != 0.0 {
+    if hooks & hook::AERO != 0 {
         f_v -= v * (model.aero_coefficient * v.norm());
     }
 

@@ -113,6 +113,58 @@ pub struct VehicleModel {
     pub accel_mount: [f64; 3],
     /// ½ ρ C_d A of the unmodelled aerodynamic drag, kg/m (0: none).
     pub aero_coefficient: f64,
+    /// Which unmodelled hooks of the force evaluation are on (bits of [`hook`]): one word
+    /// tested per hook, so the nominal model pays a bit test for each.
+    pub(crate) hooks: u16,
+}
+
+/// Bits of [`VehicleModel::hooks`].
+pub(crate) mod hook {
+    /// Free play or progressive rate in the spring.
+    pub const SPRING: u16 = 1;
+    /// Damper friction.
+    pub const DAMPER_FRICTION: u16 = 1 << 1;
+    /// Drivetrain drag.
+    pub const DRIVETRAIN_DRAG: u16 = 1 << 2;
+    /// Aerodynamic drag.
+    pub const AERO: u16 = 1 << 3;
+    /// Wheel runout.
+    pub const RUNOUT: u16 = 1 << 4;
+    /// Tire stiffening or a compliance in series.
+    pub const TIRE_LAW: u16 = 1 << 5;
+    /// Rolling resistance.
+    pub const ROLLING: u16 = 1 << 6;
+    /// Steering offset.
+    pub const STEER_OFFSET: u16 = 1 << 7;
+    /// The drive's effects (constant-throttle blend, battery sag).
+    pub const DRIVE: u16 = 1 << 8;
+}
+
+/// The [`hook`] bits of a parameter set's unmodelled effects.
+fn hooks_of(u: &crate::params::UnmodelledParams) -> u16 {
+    let on = |b: bool, bit: u16| if b { bit } else { 0 };
+    on(
+        u.suspension_free_play.gap != 0.0 || u.progressive_spring.beta != 0.0,
+        hook::SPRING,
+    ) | on(u.damper_friction.force != 0.0, hook::DAMPER_FRICTION)
+        | on(
+            u.drivetrain_drag.coulomb != 0.0 || u.drivetrain_drag.viscous != 0.0,
+            hook::DRIVETRAIN_DRAG,
+        )
+        | on(u.aero_drag.cda != 0.0, hook::AERO)
+        | on(u.wheel_out_of_round.runout != 0.0, hook::RUNOUT)
+        | on(
+            u.tire_stiffening.gamma != 0.0
+                || u.ground_compliance.compliance != 0.0
+                || u.obstacle_compliance.compliance != 0.0,
+            hook::TIRE_LAW,
+        )
+        | on(u.rolling_resistance.coefficient != 0.0, hook::ROLLING)
+        | on(u.steering_offset.angle != 0.0, hook::STEER_OFFSET)
+        | on(
+            u.constant_throttle.blend != 0.0 || u.battery_sag.fraction != 0.0,
+            hook::DRIVE,
+        )
 }
 
 impl VehicleModel {
@@ -210,6 +262,7 @@ impl VehicleModel {
             drive_effects: DriveEffects::new(p, mean_deflection),
             accel_mount,
             aero_coefficient: 0.5 * crate::unmodelled::AIR_DENSITY * un.aero_drag.cda,
+            hooks: hooks_of(un),
         })
     }
 

@@ -189,23 +189,32 @@ impl<S: Surface + ?Sized> Simulator<S> {
     pub fn step(&mut self) -> Result<&Outputs> {
         let mut next = self.state;
         let mut history = self.history;
-        let sent = self.sent_drive();
-        let inputs = Inputs {
-            drive: self.delay.front(sent),
-            ..self.inputs
-        };
+        // With a drive latency the motor gets the command sent `delay` ago.
+        let delayed = (!self.delay.is_empty()).then(|| {
+            let sent = self.sent_drive();
+            let drive = self.delay.front(sent);
+            (
+                sent,
+                Inputs {
+                    drive,
+                    ..self.inputs
+                },
+            )
+        });
         let out = step(
             self.integrator,
             &self.model,
             &*self.terrain,
             &mut next,
-            &inputs,
+            delayed.as_ref().map_or(&self.inputs, |(_, i)| i),
             self.dt,
             &mut self.scratch,
             &mut history,
         );
         check_state(&next, self.step + 1, self.time + self.dt)?;
-        self.delay.push(sent);
+        if let Some((sent, _)) = delayed {
+            self.delay.push(sent);
+        }
         self.history = history;
         self.state = next;
         self.outputs = out;

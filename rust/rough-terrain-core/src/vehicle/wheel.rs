@@ -18,7 +18,7 @@ use crate::tire::{ContactVelocity, SlipState};
 use crate::unmodelled::{
     runout, smooth_sign, stiffening_force, tire_normal_stiffness, SPIN_SIGN_SCALE,
 };
-use crate::vehicle::model::{damping_ramp, VehicleModel};
+use crate::vehicle::model::{damping_ramp, hook, VehicleModel};
 use crate::vehicle::state::{FL, FR, RR, WHEELS};
 
 /// How often the wheel contacts are searched within one integrator step.
@@ -175,8 +175,11 @@ pub fn steer_geometry(model: &VehicleModel, delta: f64, command: f64) -> SteerGe
     let p = &model.params;
     let rate = servo_rate(delta, command, &p.steering);
     // The linkage sees the servo angle plus the trim error (unmodelled.steering_offset).
-    let offset = p.unmodelled.steering_offset.angle;
-    let linkage = if offset == 0.0 { delta } else { delta + offset };
+    let linkage = if model.hooks & hook::STEER_OFFSET == 0 {
+        delta
+    } else {
+        delta + p.unmodelled.steering_offset.angle
+    };
     let (left, right) = ackermann_direction_cosines(linkage, &p.geometry);
     let mut axle = [Vector3::y(); WHEELS];
     axle[FL] = Vector3::new(-left[0], left[1], 0.0);
@@ -213,7 +216,8 @@ pub struct GroundForce {
 /// Tire forces on a wheel with centre `centre`, axle `axle` (unit), centre velocity `vel` and
 /// wheel angular velocity `omega`, all world axes; `slip_state` holds the tire's transient
 /// slips (κ′, tan α′), `spin` the wheel's spin angle and rate (rad, rad/s: the runout's phase
-/// and the rolling resistance's sign).
+/// and the rolling resistance's sign), `hooks` the model's unmodelled hooks
+/// (`VehicleModel::hooks`, read once per evaluation).
 ///
 /// Contact frame (ISO-W): x̂ = normalize(â × n) along the wheel heading in the ground plane,
 /// ŷ = n × x̂, n the contact normal. The slip velocities are those of the wheel material at the
@@ -238,18 +242,18 @@ pub fn wheel_ground_force<S: Surface + ?Sized>(
     omega: &Vector3<f64>,
     slip_state: &[f64; 2],
     spin: [f64; 2],
+    hooks: u16,
     scratch: &mut ContactScratch,
 ) -> GroundForce {
     let p = &model.params;
     let un = &p.unmodelled;
     // An out-of-round wheel meets the ground with the radius r0 + e cos(θ + φ), which moves at
     // -e sin(θ + φ) Ω.
-    let e = un.wheel_out_of_round.runout;
-    let (radius, radius_rate) = if e == 0.0 {
-        (p.wheel.radius, 0.0)
+    let runs_out = hooks & hook::RUNOUT != 0;
+    let (radius, radius_rate) = if runs_out {
+        runout_radius(model, wheel, spin)
     } else {
-        let (dr, rate) = runout(e, wheel, spin[0], spin[1]);
-        (p.wheel.radius + dr, rate)
+        (p.wheel.radius, 0.0)
     };
     let state = SlipState {
         kappa: slip_state[0],
@@ -270,37 +274,20 @@ pub fn wheel_ground_force<S: Surface + ?Sized>(
         return out;
     };
     let n = c.normal;
-    let pen_rate = if e == 0.0 {
-        -vel.dot(&n)
-    } else {
+    let pen_rate = if runs_out {
         radius_rate - vel.dot(&n)
+    } else {
+        -vel.dot(&n)
     };
     let damping = if model.effects.tire_damping {
         p.tire.damping
     } else {
         0.0
     };
-    let (gamma, c_ground, c_obstacle) = (
-        un.tire_stiffening.gamma,
-        un.ground_compliance.compliance,
-        un.obstacle_compliance.compliance,
-    );
-    let spring = if gamma == 0.0 && c_ground == 0.0 && c_obstacle == 0.0 {
-        p.tire.stiffness * c.penetration
+    let spring = if hooks & hook::TIRE_LAW != 0 {
+        unmodelled_tire_spring(model, terrain, &c)
     } else {
-        // The ground (and an obstacle's surface under the contact) in series with the tire,
-        // then the stiffening law on the effective stiffness.
-        let compliance = if c_obstacle != 0.0 && terrain.on_obstacle(c.point.x, c.point.y) {
-            c_ground + c_obstacle
-        } else {
-            c_ground
-        };
-        let k = tire_normal_stiffness(p.tire.stiffness, compliance);
-        if gamma == 0.0 {
-            k * c.penetration
-        } else {
-            stiffening_force(k, c.penetration, gamma)
-        }
+        p.tire.stiffness * c.penetration
     };
     let fz = (spring + damping_ramp(c.penetration) * damping * pen_rate).max(0.0);
     out.normal_force = fz;
@@ -308,8 +295,8 @@ pub fn wheel_ground_force<S: Surface + ?Sized>(
     let lever = c.point - centre;
     let mut force = n * fz;
     let mut moment = lever.cross(&force);
-    let f_r = un.rolling_resistance.coefficient;
-    if f_r != 0.0 {
+    if hooks & hook::ROLLING != 0 {
+        let f_r = un.rolling_resistance.coefficient;
         // The rolling resistance: a moment -f_r F_z r0 sgn(Ω) about the axle.
         moment -= axle * (f_r * fz * p.wheel.radius * smooth_sign(spin[1], SPIN_SIGN_SCALE).0);
     }
@@ -360,6 +347,45 @@ pub fn wheel_ground_force<S: Surface + ?Sized>(
     out.force = force;
     out.moment = moment;
     out
+}
+
+/// The normal spring force of the unmodelled tire laws at contact `c`: the ground's (and an
+/// obstacle's surface's, under the contact) compliance in series with the tire, then the
+/// stiffening law on the effective stiffness. Out of line: the nominal model never calls it.
+#[cold]
+#[inline(never)]
+fn unmodelled_tire_spring<S: Surface + ?Sized>(
+    model: &VehicleModel,
+    terrain: &S,
+    c: &WheelContact,
+) -> f64 {
+    let un = &model.params.unmodelled;
+    let (gamma, c_ground, c_obstacle) = (
+        un.tire_stiffening.gamma,
+        un.ground_compliance.compliance,
+        un.obstacle_compliance.compliance,
+    );
+    let compliance = if c_obstacle != 0.0 && terrain.on_obstacle(c.point.x, c.point.y) {
+        c_ground + c_obstacle
+    } else {
+        c_ground
+    };
+    let k = tire_normal_stiffness(model.params.tire.stiffness, compliance);
+    if gamma == 0.0 {
+        k * c.penetration
+    } else {
+        stiffening_force(k, c.penetration, gamma)
+    }
+}
+
+/// The contact radius of an out-of-round wheel and its rate (out of line, as
+/// [`unmodelled_tire_spring`]).
+#[cold]
+#[inline(never)]
+fn runout_radius(model: &VehicleModel, wheel: usize, spin: [f64; 2]) -> (f64, f64) {
+    let e = model.params.unmodelled.wheel_out_of_round.runout;
+    let (dr, rate) = runout(e, wheel, spin[0], spin[1]);
+    (model.params.wheel.radius + dr, rate)
 }
 
 /// Chassis-terrain collision: penalty spring-damper normal force and regularised Coulomb
