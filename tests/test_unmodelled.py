@@ -78,3 +78,36 @@ def test_params_switch_effects_on_by_name():
         Params.defaults().with_effects({"aero": None})
     with pytest.raises(rte.ParameterError, match="unmodelled.battery_sag.fraction"):
         Params.defaults().with_effects({"battery_sag": {"fraction": 9.0}})
+
+
+def test_environment_draws_effect_parameters_at_each_reset():
+    import gymnasium as gym
+
+    from rough_terrain_env.envs import normal_randomization
+
+    plain = normal_randomization(0.2)
+    drawn = dict(plain)
+    drawn["effects"] = [
+        {
+            "param": "unmodelled.drive_latency.delay",
+            "distribution": {"kind": "uniform", "low": 0.01, "high": 0.05},
+        }
+    ]
+    a = gym.make("RoughTerrain/Bump-v0", randomization=plain)
+    b = gym.make("RoughTerrain/Bump-v0", randomization=drawn)
+    delays = []
+    for seed in range(4):
+        _, ia = a.reset(seed=seed)
+        _, ib = b.reset(seed=seed)
+        assert ia["sample"]["factors"] == ib["sample"]["factors"]
+        effects = ib["sample"]["effects"]
+        assert len(effects) == sum(len(e["params"]) for e in _core.unmodelled_effects()["effects"])
+        assert all(v == 0.0 for v in ia["sample"]["effects"].values())
+        delay = effects.pop("unmodelled.drive_latency.delay")
+        assert 0.01 <= delay <= 0.05
+        assert all(v == 0.0 for v in effects.values())
+        delays.append(delay)
+    assert len(set(delays)) == 4
+    drawn["effects"][0]["distribution"] = {"kind": "uniform", "low": 0.01, "high": 0.5}
+    with pytest.raises(rte.ParameterError, match=r"randomization\.effects\[0\]\.high"):
+        gym.make("RoughTerrain/Bump-v0", randomization=drawn)

@@ -596,6 +596,9 @@ const fn param(
 /// Number of effects in the registry.
 pub const NUM_UNMODELLED_EFFECTS: usize = 19;
 
+/// Number of parameters over all effects of the registry.
+pub const NUM_UNMODELLED_PARAMS: usize = 27;
+
 /// The registry of unmodelled effects, the one source for their names, kinds, units, default
 /// magnitudes and bounds.
 pub static UNMODELLED_EFFECTS: [EffectSpec; NUM_UNMODELLED_EFFECTS] = [
@@ -969,6 +972,20 @@ impl UnmodelledParams {
             }
         }
         Ok(())
+    }
+
+    /// Every parameter's value, in registry order (effect by effect, parameter by parameter).
+    pub fn values(&self) -> [f64; NUM_UNMODELLED_PARAMS] {
+        let mut out = [0.0; NUM_UNMODELLED_PARAMS];
+        let rows = UNMODELLED_EFFECTS
+            .iter()
+            .flat_map(|e| e.params.iter().map(move |p| (e.name, p.name)));
+        for (slot, (e, p)) in out.iter_mut().zip(rows) {
+            *slot = self
+                .value(e, p)
+                .expect("every registry row has a field (tested)");
+        }
+        out
     }
 
     /// Whether every effect is off (all parameters 0): the nominal model.

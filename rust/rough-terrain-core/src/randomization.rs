@@ -8,7 +8,10 @@
 //! - [`apply`]: a robot parameter set and a terrain roughness with given factor values;
 //! - [`Distribution`]: nominal, the normal of eq. 4.11 (σ = u·mean/3) truncated to physical
 //!   values, or the uniform range of the Sobol study (20 % of the mean);
-//! - `Randomizer`: draws all factors of one episode from a caller-owned RNG stream.
+//! - `Randomizer`: draws all factors of one episode from a caller-owned RNG stream;
+//! - [`EffectDraw`]: a parameter of an unmodelled effect (`crate::unmodelled`) drawn at each
+//!   reset from a uniform range or a truncated normal, for a policy robust to what the nominal
+//!   model lacks; `EffectRandomizer` draws a configuration's list of them.
 //!
 //! # What a factor value is
 //! Section 4.3 lumps parameters: "the three body center of mass coordinates" are one factor,
@@ -514,6 +517,149 @@ pub struct RandomizationConfig {
     pub factors: Option<Vec<String>>,
     /// New terrain each episode or a fixed one.
     pub terrain: TerrainMode,
+    /// Unmodelled-effect parameters drawn at each reset, in this order (default none: the
+    /// effects stay as the parameters set them).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub effects: Vec<EffectDraw>,
+}
+
+/// How an unmodelled-effect parameter is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum EffectDistribution {
+    /// Uniform on [low, high] (one word per draw).
+    Uniform {
+        /// Lower end, within the parameter's bounds.
+        low: f64,
+        /// Upper end, within the parameter's bounds, >= low.
+        high: f64,
+    },
+    /// Normal with `mean` and standard deviation `std`, truncated to the parameter's bounds by
+    /// rejection (two words per try).
+    Normal {
+        /// Mean, within the parameter's bounds.
+        mean: f64,
+        /// Standard deviation, > 0.
+        std: f64,
+    },
+}
+
+/// One unmodelled-effect parameter drawn at each reset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EffectDraw {
+    /// Dotted name, `unmodelled.<effect>.<param>` (the registry's, `crate::unmodelled`).
+    pub param: String,
+    /// Its distribution.
+    pub distribution: EffectDistribution,
+}
+
+/// A configuration's [`EffectDraw`]s, resolved against the registry.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub(crate) struct EffectRandomizer {
+    draws: Vec<(&'static str, &'static str, EffectDistribution, [f64; 2])>,
+}
+
+impl EffectRandomizer {
+    /// Checks every draw: a registry parameter (each at most once), its distribution's
+    /// numbers finite and inside the parameter's bounds. Errors name
+    /// `randomization.effects[k]` and the value.
+    pub fn new(draws: &[EffectDraw]) -> Result<Self> {
+        let mut out = Vec::with_capacity(draws.len());
+        for (k, d) in draws.iter().enumerate() {
+            let field = format!("randomization.effects[{k}]");
+            let found = crate::unmodelled::registry().iter().find_map(|e| {
+                e.params
+                    .iter()
+                    .find(|p| d.param == format!("unmodelled.{}.{}", e.name, p.name))
+                    .map(|p| (e.name, p))
+            });
+            let Some((effect, p)) = found else {
+                return Err(SimError::invalid(
+                    format!("{field}.param"),
+                    &d.param,
+                    "not an unmodelled-effect parameter (unmodelled.<effect>.<param>; see the \
+                     registry)",
+                ));
+            };
+            if out.iter().any(|(e, q, _, _)| *e == effect && *q == p.name) {
+                return Err(SimError::invalid(
+                    format!("{field}.param"),
+                    &d.param,
+                    "drawn twice",
+                ));
+            }
+            let inside = |v: f64| v.is_finite() && v >= p.min && v <= p.max;
+            let bounds = format!(
+                "must be finite and lie in [{}, {}] {}",
+                p.min, p.max, p.unit
+            );
+            match d.distribution {
+                EffectDistribution::Uniform { low, high } => {
+                    if !inside(low) {
+                        return Err(SimError::invalid(format!("{field}.low"), low, bounds));
+                    }
+                    if !inside(high) || high < low {
+                        return Err(SimError::invalid(
+                            format!("{field}.high"),
+                            high,
+                            format!("{bounds}, >= low"),
+                        ));
+                    }
+                }
+                EffectDistribution::Normal { mean, std } => {
+                    if !inside(mean) {
+                        return Err(SimError::invalid(format!("{field}.mean"), mean, bounds));
+                    }
+                    if !(std.is_finite() && std > 0.0) {
+                        return Err(SimError::invalid(
+                            format!("{field}.std"),
+                            std,
+                            "must be finite and > 0",
+                        ));
+                    }
+                }
+            }
+            out.push((effect, p.name, d.distribution, [p.min, p.max]));
+        }
+        Ok(Self { draws: out })
+    }
+
+    /// Whether there is nothing to draw.
+    pub fn is_empty(&self) -> bool {
+        self.draws.is_empty()
+    }
+
+    /// Draws every parameter, in the configuration's order, into `params`.
+    pub fn sample<R: Rng + ?Sized>(&self, params: &mut RobotParams, rng: &mut R) -> Result<()> {
+        for &(effect, name, dist, [lo, hi]) in &self.draws {
+            let v = match dist {
+                EffectDistribution::Uniform { low, high } => low + (high - low) * unit_uniform(rng),
+                EffectDistribution::Normal { mean, std } => {
+                    let mut drawn = None;
+                    for _ in 0..MAX_REJECTIONS {
+                        let v = mean + std * standard_normal(rng);
+                        if v >= lo && v <= hi {
+                            drawn = Some(v);
+                            break;
+                        }
+                    }
+                    drawn.ok_or_else(|| {
+                        SimError::invalid(
+                            format!("unmodelled.{effect}.{name}"),
+                            mean,
+                            format!("no draw in the bounds after {MAX_REJECTIONS} tries"),
+                        )
+                    })?
+                }
+            };
+            *params
+                .unmodelled
+                .value_mut(effect, name)
+                .expect("resolved against the registry") = v;
+        }
+        params.unmodelled.validate()
+    }
 }
 
 /// Draws the factor values of one episode.
@@ -687,6 +833,7 @@ mod tests {
                 distribution: Distribution::Normal { uncertainty: u },
                 factors: Some(vec!["body_mass".into(), "tire_stiffness".into()]),
                 terrain: TerrainMode::PerEpisode,
+                effects: Vec::new(),
             })
             .unwrap();
             let mut rng = ChaCha8Rng::seed_from_u64(7);
@@ -720,6 +867,7 @@ mod tests {
             distribution: Distribution::Normal { uncertainty: 0.5 },
             factors: Some(vec!["terrain_roughness".into()]),
             terrain: TerrainMode::PerEpisode,
+            effects: Vec::new(),
         })
         .unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -758,6 +906,7 @@ mod tests {
             distribution: Distribution::Uniform { range: SOBOL_RANGE },
             factors: None,
             terrain: TerrainMode::PerEpisode,
+            effects: Vec::new(),
         })
         .unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(11);

@@ -28,8 +28,8 @@ use serde_json::{json, Value};
 
 use crate::error::{Result, SimError};
 pub use crate::params::{
-    EffectKind, EffectParam, EffectSpec, UnmodelledParams, NUM_UNMODELLED_EFFECTS, RUNOUT_PHASES,
-    TIRE_STIFFENING_REFERENCE, UNMODELLED_EFFECTS,
+    EffectKind, EffectParam, EffectSpec, UnmodelledParams, NUM_UNMODELLED_EFFECTS,
+    NUM_UNMODELLED_PARAMS, RUNOUT_PHASES, TIRE_STIFFENING_REFERENCE, UNMODELLED_EFFECTS,
 };
 
 /// Air density of the aerodynamic drag, kg/m³ (ISA sea level at 15 °C, 1.225, rounded: a lab).
@@ -255,6 +255,14 @@ mod tests {
         names.sort_unstable();
         names.dedup();
         assert_eq!(names.len(), NUM_UNMODELLED_EFFECTS);
+        let n: usize = registry().iter().map(|e| e.params.len()).sum();
+        assert_eq!(n, NUM_UNMODELLED_PARAMS);
+        let all = UnmodelledParams::all_at_defaults().values();
+        let defaults: Vec<f64> = registry()
+            .iter()
+            .flat_map(|e| e.params.iter().map(|p| p.default))
+            .collect();
+        assert_eq!(all.to_vec(), defaults);
         assert!(UnmodelledParams::default()
             .value("aero_drag", "cd")
             .is_none());

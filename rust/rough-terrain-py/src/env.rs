@@ -63,6 +63,14 @@ fn sample_dict<'py>(py: Python<'py>, env: &Env) -> PyResult<Option<Bound<'py, Py
     d.set_item("obstacle_offset", s.obstacle_offset)?;
     d.set_item("turn_direction", s.turn_direction)?;
     d.set_item("terrain_seed", s.terrain_seed)?;
+    let e = PyDict::new(py);
+    let names = rough_terrain_core::unmodelled::registry()
+        .iter()
+        .flat_map(|e| e.params.iter().map(move |p| (e.name, p.name)));
+    for ((effect, param), v) in names.zip(s.effects) {
+        e.set_item(format!("unmodelled.{effect}.{param}"), v)?;
+    }
+    d.set_item("effects", e)?;
     Ok(Some(d))
 }
 

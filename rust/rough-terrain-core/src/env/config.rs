@@ -539,18 +539,40 @@ impl EnvConfig {
         self.validate_timing()?;
         self.params.validate()?;
         // The sensor chain's own limits (sample period, filter below Nyquist).
-        crate::sensors::Accelerometer::new(
-            &self.params.accelerometer,
+        crate::sensors::Accelerometer::for_robot(
+            &self.params,
             self.physics_dt,
             self.sensor.accelerometer(),
         )?;
         self.scan.validate()?;
         self.terrain.validate()?;
         Randomizer::new(&self.randomization)?;
+        crate::randomization::EffectRandomizer::new(&self.randomization.effects)?;
+        self.validate_effect_draws()?;
         self.task_settings.validate()?;
         self.rewards.validate()?;
         self.termination.validate()?;
         self.sensor.noise_std.validate()
+    }
+
+    /// The sensor chain at each uniform draw's upper end and each normal draw's mean (a sensor
+    /// effect's frequency must lie below the physics step's Nyquist frequency).
+    fn validate_effect_draws(&self) -> Result<()> {
+        use crate::randomization::EffectDistribution;
+        for d in &self.randomization.effects {
+            let v = match d.distribution {
+                EffectDistribution::Uniform { high, .. } => high,
+                EffectDistribution::Normal { mean, .. } => mean,
+            };
+            let mut p = self.params.clone();
+            p.set_f64(&d.param, v)?;
+            crate::sensors::Accelerometer::for_robot(
+                &p,
+                self.physics_dt,
+                self.sensor.accelerometer(),
+            )?;
+        }
+        Ok(())
     }
 
     /// Control rate, physics step (a whole number of substeps), time limit and settling run.

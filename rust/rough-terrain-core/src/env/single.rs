@@ -5,7 +5,10 @@
 //! Table 4.1 factor values ([`Randomizer::sample`]), the approach speed, the obstacle's range,
 //! width and lateral offset, the turn direction, the terrain seed and the seed of the sensor
 //! noise stream; every draw is made even when pinned, so pinning one value does not shift the
-//! others. Options then pin what they name. The robot is placed at the start (the world origin,
+//! others. The unmodelled-effect parameters of `randomization.effects` are drawn last, in the
+//! list's order, from their own stream (the noise seed's ChaCha8 stream number 1, the noise
+//! being stream 0), so configuring them leaves every other draw of every episode as it was.
+//! Options then pin what they name (`params` also the drawn effect parameters). The robot is placed at the start (the world origin,
 //! heading +x) moving at the approach speed, runs straight for `settle_time` under the eq. 3.2
 //! speed controller (the suspension and tires reach their rolling equilibrium, the sensor
 //! chain fills), and is then handed over to the agent: that instant is time 0 of the episode.
@@ -43,9 +46,12 @@ use crate::actuators::DriveCommand;
 use crate::error::{Result, SimError};
 use crate::numerics::{uniform_in, unit_uniform, wrap_angle};
 use crate::params::{RobotParams, GRAVITY};
-use crate::randomization::{apply, factor_index, Randomizer, TerrainMode, NUM_FACTORS};
+use crate::randomization::{
+    apply, factor_index, EffectRandomizer, Randomizer, TerrainMode, NUM_FACTORS,
+};
 use crate::sensors::Accelerometer;
 use crate::terrain::{midpoint_displacement_in, Heightfield, Obstacle, Surface, Terrain};
+use crate::unmodelled::NUM_UNMODELLED_PARAMS;
 use crate::vehicle::state::{OMEGA, SPIN_RATE, STEER, SUSP, VEL, WHEELS};
 use crate::vehicle::Simulator;
 
@@ -66,6 +72,9 @@ pub struct EpisodeSample {
     pub turn_direction: f64,
     /// Seed of the fractal terrain.
     pub terrain_seed: u64,
+    /// The episode's unmodelled-effect parameters (drawn or as configured), in registry order
+    /// (`unmodelled::UnmodelledParams::values`).
+    pub effects: [f64; NUM_UNMODELLED_PARAMS],
 }
 
 /// Outcome of one control step.
@@ -163,6 +172,7 @@ pub struct Env {
     config: Arc<EnvConfig>,
     layout: Arc<ObservationLayout>,
     randomizer: Randomizer,
+    effect_randomizer: EffectRandomizer,
     nominals: Arc<NominalCache>,
     substeps: usize,
     control_dt: f64,
@@ -199,6 +209,7 @@ impl Env {
         nominals: Arc<NominalCache>,
     ) -> Result<Self> {
         let randomizer = Randomizer::new(&config.randomization)?;
+        let effect_randomizer = EffectRandomizer::new(&config.randomization.effects)?;
         let substeps = config.substeps();
         let control_dt = config.control_dt();
         let dim = layout.dim();
@@ -206,6 +217,7 @@ impl Env {
             config,
             layout,
             randomizer,
+            effect_randomizer,
             nominals,
             substeps,
             control_dt,
@@ -310,6 +322,12 @@ impl Env {
         }
         terrain_seed = options.terrain_seed.unwrap_or(terrain_seed);
         let (mut params, roughness) = apply(&c.params, c.terrain.roughness, &factors)?;
+        if !self.effect_randomizer.is_empty() {
+            let mut effect_rng = ChaCha8Rng::seed_from_u64(noise_seed);
+            effect_rng.set_stream(1);
+            self.effect_randomizer
+                .sample(&mut params, &mut effect_rng)?;
+        }
         for (name, value) in &options.params {
             params.set(name, value.clone())?;
         }
@@ -322,6 +340,7 @@ impl Env {
             obstacle_offset: offset,
             turn_direction: direction,
             terrain_seed,
+            effects: params.unmodelled.values(),
         };
         debug_assert_eq!(roughness, factors[NUM_FACTORS - 1]);
         self.ep = None;
@@ -400,11 +419,7 @@ impl Env {
         sim.set_drive(DriveCommand::SpeedControl {
             v_des: sample.speed,
         })?;
-        let mut sensor = Accelerometer::new(
-            &params.accelerometer,
-            c.physics_dt,
-            c.sensor.accelerometer(),
-        )?;
+        let mut sensor = Accelerometer::for_robot(params, c.physics_dt, c.sensor.accelerometer())?;
         sensor.reset([0.0, 0.0, GRAVITY]);
         let mut accel = [0.0, 0.0, GRAVITY];
         for _ in 0..(c.settle_time / c.physics_dt).round() as u64 {

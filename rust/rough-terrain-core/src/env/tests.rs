@@ -64,6 +64,7 @@ fn randomized(task: TaskKind) -> EnvConfig {
         distribution: Distribution::Normal { uncertainty: 0.2 },
         factors: None,
         terrain: TerrainMode::PerEpisode,
+        effects: Vec::new(),
     };
     c.sensor.noise = true;
     // A 129² terrain: a quarter of the default's generation time (the debug-build tests).
@@ -721,4 +722,160 @@ fn vector_env_checks_its_inputs() {
     assert_eq!(buf.reset, &[true, false]);
     assert_eq!(&buf.obs[dim..], &before[..]);
     assert!(VectorEnv::new(EnvConfig::for_task(TaskKind::Bump), 0, None).is_err());
+}
+
+/// Index of `unmodelled.<effect>.<param>` in `EpisodeSample::effects` (registry order).
+fn effect_slot(effect: &str, param: &str) -> usize {
+    crate::unmodelled::registry()
+        .iter()
+        .flat_map(|e| e.params.iter().map(move |p| (e.name, p.name)))
+        .position(|(e, p)| e == effect && p == param)
+        .expect("a registry parameter")
+}
+
+fn with_effect_draws(task: TaskKind) -> EnvConfig {
+    use crate::randomization::{EffectDistribution, EffectDraw};
+    let mut c = randomized(task);
+    c.randomization.effects = vec![
+        EffectDraw {
+            param: "unmodelled.drive_latency.delay".into(),
+            distribution: EffectDistribution::Uniform {
+                low: 0.01,
+                high: 0.05,
+            },
+        },
+        EffectDraw {
+            param: "unmodelled.battery_sag.fraction".into(),
+            distribution: EffectDistribution::Normal {
+                mean: 0.15,
+                std: 0.1,
+            },
+        },
+    ];
+    c
+}
+
+#[test]
+fn effect_draws_leave_the_other_draws_and_are_pinned_by_params() {
+    let delay = effect_slot("drive_latency", "delay");
+    let sag = effect_slot("battery_sag", "fraction");
+    let mut plain = Env::new(randomized(TaskKind::Bump)).unwrap();
+    let mut drawn = Env::new(with_effect_draws(TaskKind::Bump)).unwrap();
+    let mut again = Env::new(with_effect_draws(TaskKind::Bump)).unwrap();
+    let mut obs = vec![0f32; plain.obs_dim()];
+    let mut delays = Vec::new();
+    for seed in 0..6 {
+        plain
+            .reset(Some(seed), &ResetOptions::default(), &mut obs)
+            .unwrap();
+        drawn
+            .reset(Some(seed), &ResetOptions::default(), &mut obs)
+            .unwrap();
+        again
+            .reset(Some(seed), &ResetOptions::default(), &mut obs)
+            .unwrap();
+        let (p, d, a) = (
+            *plain.sample().unwrap(),
+            *drawn.sample().unwrap(),
+            *again.sample().unwrap(),
+        );
+        // Every other draw of the episode is as without effect draws.
+        assert_eq!(p.factors, d.factors, "seed {seed}");
+        assert_eq!(
+            (
+                p.speed,
+                p.obstacle_range,
+                p.obstacle_width,
+                p.obstacle_offset
+            ),
+            (
+                d.speed,
+                d.obstacle_range,
+                d.obstacle_width,
+                d.obstacle_offset
+            )
+        );
+        assert_eq!(
+            (p.turn_direction, p.terrain_seed),
+            (d.turn_direction, d.terrain_seed)
+        );
+        assert!(p.effects.iter().all(|v| *v == 0.0), "seed {seed}");
+        // Only the drawn parameters moved, inside their ranges, the same for the same seed.
+        for (k, v) in d.effects.iter().enumerate() {
+            if k != delay && k != sag {
+                assert_eq!(*v, 0.0, "seed {seed}, slot {k}");
+            }
+        }
+        assert!(
+            (0.01..=0.05).contains(&d.effects[delay]),
+            "{}",
+            d.effects[delay]
+        );
+        assert!((0.0..=2.0).contains(&d.effects[sag]), "{}", d.effects[sag]);
+        assert_eq!(d.effects, a.effects);
+        // The simulator runs with the drawn values.
+        let model = &drawn.simulator().unwrap().model().params.unmodelled;
+        assert_eq!(model.values(), d.effects);
+        delays.push(d.effects[delay]);
+    }
+    delays.sort_by(f64::total_cmp);
+    delays.dedup();
+    assert_eq!(delays.len(), 6, "a new draw each episode");
+
+    let mut opts = ResetOptions::default();
+    opts.params.insert(
+        "unmodelled.drive_latency.delay".into(),
+        serde_json::json!(0.125),
+    );
+    drawn.reset(Some(3), &opts, &mut obs).unwrap();
+    let pinned = *drawn.sample().unwrap();
+    assert_eq!(pinned.effects[delay], 0.125);
+    again
+        .reset(Some(3), &ResetOptions::default(), &mut obs)
+        .unwrap();
+    assert_eq!(pinned.effects[sag], again.sample().unwrap().effects[sag]);
+}
+
+#[test]
+fn effect_draws_are_checked_and_absent_from_a_config_without_them() {
+    use crate::randomization::EffectDistribution;
+    let json = serde_json::to_value(&randomized(TaskKind::Bump).randomization).unwrap();
+    assert!(json.get("effects").is_none(), "{json}");
+    let back: RandomizationConfig = serde_json::from_value(json).unwrap();
+    assert!(back.effects.is_empty());
+    let bad = |k: usize, param: &str, dist: EffectDistribution| {
+        let mut c = with_effect_draws(TaskKind::Bump);
+        c.randomization.effects[k].param = param.into();
+        c.randomization.effects[k].distribution = dist;
+        Env::new(c).map(|_| ()).unwrap_err().to_string()
+    };
+    let u = |low, high| EffectDistribution::Uniform { low, high };
+    let err = bad(1, "unmodelled.drive_latency.lag", u(0.0, 0.1));
+    assert!(
+        err.contains("randomization.effects[1].param") && err.contains("lag"),
+        "{err}"
+    );
+    let err = bad(1, "unmodelled.drive_latency.delay", u(0.0, 0.1));
+    assert!(err.contains("drawn twice"), "{err}");
+    let err = bad(0, "unmodelled.drive_latency.delay", u(-0.01, 0.1));
+    assert!(
+        err.contains("randomization.effects[0].low") && err.contains("-0.01"),
+        "{err}"
+    );
+    let err = bad(0, "unmodelled.drive_latency.delay", u(0.1, 0.05));
+    assert!(err.contains("randomization.effects[0].high"), "{err}");
+    let err = bad(0, "unmodelled.drive_latency.delay", u(0.0, f64::NAN));
+    assert!(
+        err.contains("randomization.effects[0].high") && err.contains("NaN"),
+        "{err}"
+    );
+    let normal = EffectDistribution::Normal {
+        mean: 0.02,
+        std: 0.0,
+    };
+    let err = bad(0, "unmodelled.drive_latency.delay", normal);
+    assert!(err.contains("randomization.effects[0].std"), "{err}");
+    // A sensor frequency above the physics step's Nyquist frequency at the range's upper end.
+    let err = bad(0, "unmodelled.mount_resonance.frequency", u(0.0, 900.0));
+    assert!(err.contains("mount_resonance"), "{err}");
 }
