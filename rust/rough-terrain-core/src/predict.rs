@@ -28,7 +28,7 @@ use crate::actuators::step_steer_command;
 use crate::actuators::DriveCommand;
 use crate::batch::TerrainSpec;
 use crate::error::{check_finite, check_positive, Result, SimError};
-use crate::maneuvers::{horizontal_velocity, ForwardStop};
+use crate::maneuvers::{horizontal_velocity, ForwardStop, Integration, RunUp};
 use crate::params::RobotParams;
 use crate::terrain::Terrain;
 use crate::vehicle::{Effects, Simulator, Snapshot};
@@ -595,13 +595,14 @@ pub fn run_up_snapshot(
     crate::error::check_non_negative("speed", speed)?;
     crate::error::check_non_negative("time", time)?;
     check_finite("steer", steer)?;
-    let mut sim = Simulator::new(params, effects, Arc::new(terrain.build()?), dt)?;
-    sim.place(start[0], start[1], start[2], speed)?;
-    sim.set_drive(DriveCommand::SpeedControl { v_des: speed })?;
-    sim.set_steer(steer)?;
-    for _ in 0..(time / dt).round() as u64 {
-        sim.step()?;
-    }
+    let run_up = RunUp {
+        start,
+        speed,
+        steer,
+        time,
+    };
+    let terrain = Arc::new(terrain.build()?);
+    let sim = run_up.simulate(params, effects, terrain, Integration::at(dt), |_| {})?;
     Ok(sim.snapshot())
 }
 

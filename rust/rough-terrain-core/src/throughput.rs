@@ -10,8 +10,8 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::actuators::DriveCommand;
 use crate::error::{Result, SimError};
+use crate::maneuvers::{Integration, RunUp};
 use crate::params::{
     RobotParams, STUDY_TERRAIN_AMPLITUDE, STUDY_TERRAIN_ITERATIONS, STUDY_TERRAIN_SIZE,
 };
@@ -65,15 +65,19 @@ pub fn reference_terrain() -> Result<Arc<Terrain>> {
 /// The reference robot on `terrain`: default parameters and effects, default step, at 3 m/s
 /// under the eq. 3.2 speed controller.
 pub fn reference_simulator(terrain: Arc<Terrain>) -> Result<Simulator<Terrain>> {
-    let mut sim = Simulator::new(
+    let run_up = RunUp {
+        start: [0.0; 3],
+        speed: 3.0,
+        steer: 0.0,
+        time: 0.0,
+    };
+    run_up.simulate(
         &RobotParams::default(),
         Effects::default(),
         terrain,
-        crate::vehicle::DEFAULT_DT,
-    )?;
-    sim.place(0.0, 0.0, 0.0, 3.0)?;
-    sim.set_drive(DriveCommand::SpeedControl { v_des: 3.0 })?;
-    Ok(sim)
+        Integration::at(crate::vehicle::DEFAULT_DT),
+        |_| {},
+    )
 }
 
 /// Simulated time of one lap of the reference workload, s: 4.5 m at 3 m/s, within the 8 m

@@ -41,6 +41,7 @@ use super::task::{
 use crate::actuators::steer_command_from_normalized;
 use crate::actuators::DriveCommand;
 use crate::error::{Result, SimError};
+use crate::maneuvers::{Integration, RunUp};
 use crate::numerics::{uniform_in, unit_uniform, wrap_angle};
 use crate::params::{RobotParams, GRAVITY};
 use crate::randomization::{apply, factor_index, Randomizer, TerrainMode, NUM_FACTORS};
@@ -394,12 +395,6 @@ impl Env {
         };
         let obstacle_x = [obstacle.x_start(), obstacle.x_end()];
         terrain.push_obstacle(obstacle);
-        let mut sim = Simulator::new(params, c.effects, Arc::new(terrain), c.physics_dt)?;
-        sim.set_integrator(c.integrator);
-        sim.place(0.0, 0.0, 0.0, sample.speed)?;
-        sim.set_drive(DriveCommand::SpeedControl {
-            v_des: sample.speed,
-        })?;
         let mut sensor = Accelerometer::new(
             &params.accelerometer,
             c.physics_dt,
@@ -407,12 +402,22 @@ impl Env {
         )?;
         sensor.reset([0.0, 0.0, GRAVITY]);
         let mut accel = [0.0, 0.0, GRAVITY];
-        for _ in 0..(c.settle_time / c.physics_dt).round() as u64 {
-            let out = *sim.step()?;
-            if let Some(s) = sensor.step(out.specific_force, &mut self.noise_rng) {
+        let run_up = RunUp {
+            start: [0.0; 3],
+            speed: sample.speed,
+            steer: 0.0,
+            time: c.settle_time,
+        };
+        let integration = Integration {
+            integrator: c.integrator,
+            ..Integration::at(c.physics_dt)
+        };
+        let noise_rng = &mut self.noise_rng;
+        let sim = run_up.simulate(params, c.effects, Arc::new(terrain), integration, |out| {
+            if let Some(s) = sensor.step(out.specific_force, noise_rng) {
                 accel = s.specific_force;
             }
-        }
+        })?;
         let nominal = if c.task == TaskKind::Turning {
             Some(self.nominal_turn(sample.speed)?)
         } else {

@@ -6,12 +6,12 @@ use std::sync::{Arc, Mutex};
 use serde::{Deserialize, Serialize};
 
 use crate::actuators::step_steer_command;
-use crate::actuators::DriveCommand;
 use crate::error::{Result, SimError};
+use crate::maneuvers::{Integration, RunUp};
 use crate::numerics::wrap_angle;
 use crate::params::RobotParams;
 use crate::terrain::Terrain;
-use crate::vehicle::{Effects, Simulator};
+use crate::vehicle::Effects;
 
 /// Why an episode ended (or `Running`). The numeric code is what the vector engine writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -300,12 +300,20 @@ pub fn nominal_turn(
     effects: Effects,
     spec: &TurnSpec,
 ) -> Result<NominalTurn> {
-    let mut sim = Simulator::new(params, effects, Arc::new(Terrain::flat()), spec.physics_dt)?;
-    sim.place(0.0, 0.0, 0.0, spec.speed)?;
-    sim.set_drive(DriveCommand::SpeedControl { v_des: spec.speed })?;
-    for _ in 0..(spec.settle_time / spec.physics_dt).round() as u64 {
-        sim.step()?;
-    }
+    let run_up = RunUp {
+        start: [0.0; 3],
+        speed: spec.speed,
+        steer: 0.0,
+        time: spec.settle_time,
+    };
+    let terrain = Arc::new(Terrain::flat());
+    let mut sim = run_up.simulate(
+        params,
+        effects,
+        terrain,
+        Integration::at(spec.physics_dt),
+        |_| {},
+    )?;
     let control_dt = spec.substeps as f64 * spec.physics_dt;
     let duration = 2.0 * spec.rise_time + spec.hold_time.max(0.0);
     let k_max = (duration / control_dt).round().max(1.0) as usize;

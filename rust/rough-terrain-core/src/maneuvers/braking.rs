@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::actuators::DriveCommand;
 use crate::error::{check_finite, check_positive, Result};
 use crate::maneuvers::history::History;
+use crate::maneuvers::run_up::{Integration, RunUp};
 use crate::params::RobotParams;
 use crate::terrain::Surface;
 use crate::vehicle::{ContactUpdate, Effects, Integrator, Simulator};
@@ -89,15 +90,18 @@ pub fn braking<S: Surface + ?Sized>(
     check_positive("stop_speed", cfg.stop_speed)?;
     check_positive("max_time", cfg.max_time)?;
     crate::error::check_non_negative("settle_time", cfg.settle_time)?;
-    let mut sim = Simulator::new(params, effects, terrain, cfg.dt)?;
-    sim.set_integrator(cfg.integrator);
-    sim.set_contact_update(cfg.contact_update);
-    sim.place(cfg.start[0], cfg.start[1], cfg.heading, cfg.speed)?;
-    sim.set_drive(DriveCommand::SpeedControl { v_des: cfg.speed })?;
-    let settle_steps = (cfg.settle_time / cfg.dt).round() as u64;
-    for _ in 0..settle_steps {
-        sim.step()?;
-    }
+    let run_up = RunUp {
+        start: [cfg.start[0], cfg.start[1], cfg.heading],
+        speed: cfg.speed,
+        steer: 0.0,
+        time: cfg.settle_time,
+    };
+    let integration = Integration {
+        dt: cfg.dt,
+        integrator: cfg.integrator,
+        contact_update: cfg.contact_update,
+    };
+    let mut sim = run_up.simulate(params, effects, terrain, integration, |_| {})?;
     let t0 = sim.time();
     let p0 = sim.state().position();
     let stop = ForwardStop::at(&sim);

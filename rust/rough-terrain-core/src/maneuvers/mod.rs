@@ -7,6 +7,7 @@
 
 mod braking;
 mod history;
+mod run_up;
 mod traverse;
 mod turning;
 
@@ -19,3 +20,4 @@ pub use traverse::{
 pub use turning::{path_error, turning, TurningConfig, TurningResult};
 
 pub(crate) use braking::{horizontal_velocity, ForwardStop};
+pub(crate) use run_up::{Integration, RunUp};

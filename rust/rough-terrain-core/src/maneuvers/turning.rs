@@ -8,13 +8,13 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::actuators::step_steer_command;
-use crate::actuators::DriveCommand;
 use crate::error::{check_finite, check_positive, Result, SimError};
 use crate::maneuvers::history::History;
+use crate::maneuvers::run_up::{Integration, RunUp};
 use crate::numerics::wrap_angle;
 use crate::params::RobotParams;
 use crate::terrain::Surface;
-use crate::vehicle::{ContactUpdate, Effects, Integrator, Simulator};
+use crate::vehicle::{ContactUpdate, Effects, Integrator};
 
 /// Settings of one turn.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -109,15 +109,18 @@ pub fn turning<S: Surface + ?Sized>(
     if cfg.samples < 2 {
         return Err(SimError::invalid("samples", cfg.samples, "must be >= 2"));
     }
-    let mut sim = Simulator::new(params, effects, terrain, cfg.dt)?;
-    sim.set_integrator(cfg.integrator);
-    sim.set_contact_update(cfg.contact_update);
-    sim.place(cfg.start[0], cfg.start[1], cfg.heading, cfg.speed)?;
-    sim.set_drive(DriveCommand::SpeedControl { v_des: cfg.speed })?;
-    let settle_steps = (cfg.settle_time / cfg.dt).round() as u64;
-    for _ in 0..settle_steps {
-        sim.step()?;
-    }
+    let run_up = RunUp {
+        start: [cfg.start[0], cfg.start[1], cfg.heading],
+        speed: cfg.speed,
+        steer: 0.0,
+        time: cfg.settle_time,
+    };
+    let integration = Integration {
+        dt: cfg.dt,
+        integrator: cfg.integrator,
+        contact_update: cfg.contact_update,
+    };
+    let mut sim = run_up.simulate(params, effects, terrain, integration, |_| {})?;
     let t_start = sim.time();
     let p0 = sim.state().position();
     let yaw0 = sim.euler_angles().2;
