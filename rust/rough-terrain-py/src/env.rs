@@ -494,16 +494,26 @@ fn end_reasons(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     Ok(out)
 }
 
-/// The tasks in registration order: a list of dicts (task, id), e.g. `{"task": "braking",
-/// "id": "Braking-v0"}`.
+/// The tasks in registration order, what each is as the core defines it: a list of dicts with
+/// `task` (its config name, e.g. `"braking"`), `id` (`"Braking-v0"`), `reward_terms` (the
+/// names of the terms its reward can have, in term order), `end_reasons` (the reasons its
+/// episodes can end with, by code), `success` (those that are successes) and
+/// `default_config_json` (its default configuration).
 #[pyfunction]
 fn tasks(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     let out = PyList::empty(py);
     for t in TaskKind::ALL {
+        let info = t.info();
         let d = PyDict::new(py);
-        let name = serde_json::to_value(t).expect("task serialises");
-        d.set_item("task", name.as_str().expect("a task is a string"))?;
-        d.set_item("id", t.id())?;
+        d.set_item("task", info.name)?;
+        d.set_item("id", info.id)?;
+        let terms: Vec<&str> = info.reward_terms.iter().map(|&i| REWARD_TERMS[i]).collect();
+        d.set_item("reward_terms", terms)?;
+        let ends: Vec<&str> = info.end_reasons.iter().map(|r| r.name()).collect();
+        d.set_item("end_reasons", ends)?;
+        let success: Vec<&str> = info.successes().map(|r| r.name()).collect();
+        d.set_item("success", success)?;
+        d.set_item("default_config_json", EnvConfig::for_task(t).to_json())?;
         out.append(d)?;
     }
     Ok(out)

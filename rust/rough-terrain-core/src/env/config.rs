@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use super::tasks::TaskInfo;
 use crate::error::{
     check_finite, check_non_negative, check_open_interval, check_positive, Result, SimError,
 };
@@ -47,18 +48,12 @@ impl TaskKind {
 
     /// The Gymnasium name without namespace, e.g. `"Braking-v0"`.
     pub fn id(self) -> &'static str {
-        match self {
-            TaskKind::Braking => "Braking-v0",
-            TaskKind::Turning => "Turning-v0",
-            TaskKind::Bump => "Bump-v0",
-            TaskKind::Ramp => "Ramp-v0",
-            TaskKind::Ditch => "Ditch-v0",
-        }
+        self.info().id
     }
 
-    /// Whether the task is a traverse of a validation obstacle (bump, ramp, ditch).
-    pub fn is_traverse(self) -> bool {
-        matches!(self, TaskKind::Bump | TaskKind::Ramp | TaskKind::Ditch)
+    /// What the task is: names, reward terms, end reasons ([`TaskInfo`]).
+    pub fn info(self) -> &'static TaskInfo {
+        super::tasks::info(self)
     }
 }
 
@@ -371,15 +366,6 @@ impl Default for TerminationConfig {
     }
 }
 
-/// Physics step of the obstacle tasks (bump, ramp, ditch), s. The wheels strike the
-/// obstacles' sharp edges, which the fractal ground's default step
-/// ([`crate::vehicle::DEFAULT_DT`]) resolves less well: the filtered peak acceleration at
-/// the validation bump (2.9 m/s), which the impact reward term reads, is 53.2 m/s² at 2 ms,
-/// 55.6 at 1 ms and 59.8 at the converged 0.25 ms of the traverse maneuver
-/// (`maneuvers::traverse::TRAVERSE_DT`). At 1 ms the tasks reproduce Table 3.2's outcomes
-/// (`env::tests`) at a quarter of the 0.25 ms step's cost.
-pub const OBSTACLE_PHYSICS_DT: f64 = 1.0e-3;
-
 /// Everything that defines an environment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -391,7 +377,7 @@ pub struct EnvConfig {
     /// Physics step, s; `1 / (control_hz · physics_dt)` must be an integer (the substeps).
     pub physics_dt: f64,
     /// Integration scheme of the physics: the default on fractal ground, the midpoint rule for
-    /// the obstacle tasks (see `OBSTACLE_PHYSICS_DT`).
+    /// the obstacle tasks (at their 1 ms step, which their sharp edges need).
     pub integrator: Integrator,
     /// Episode time limit after the hand-over (truncation), s.
     pub time_limit: f64,
@@ -426,7 +412,8 @@ pub struct EnvConfig {
 }
 
 impl EnvConfig {
-    /// The defaults of `task`.
+    /// The defaults of `task`: the common ones with the task's own changes (each task unit's
+    /// `Task::defaults`).
     pub fn for_task(task: TaskKind) -> Self {
         let mut c = Self {
             task,
@@ -446,46 +433,7 @@ impl EnvConfig {
             rewards: RewardWeights::default(),
             termination: TerminationConfig::default(),
         };
-        let (s, r, t) = (&mut c.task_settings, &mut c.rewards, &mut c.termination);
-        match task {
-            TaskKind::Braking => {
-                r.time = 0.02;
-                r.hazard = 1.0;
-                // Room for a 6 m range plus the obstacle and the robot passing it.
-                c.terrain.size = 10.0;
-                c.terrain.origin = [-1.0, -5.0];
-                t.area = [-0.5, 8.5, -2.5, 2.5];
-            }
-            TaskKind::Turning => {
-                // Section 4.3.3: V_o = 4 m/s; the nominal turn clears an obstacle 3 m ahead.
-                s.speed = [4.0, 4.0];
-                s.obstacle_range = [3.0, 3.0];
-                s.obstacle_width = [0.8, 0.8];
-                s.obstacle_offset = [0.0, 0.0];
-                s.turn_direction = TurnDirection::Random;
-                r.tracking = 1.0;
-                r.speed = 0.2;
-                c.time_limit = 2.5;
-                c.terrain.size = 11.0;
-                c.terrain.origin = [-1.0, -5.5];
-                t.area = [-0.5, 9.5, -5.0, 5.0];
-            }
-            TaskKind::Bump | TaskKind::Ramp | TaskKind::Ditch => {
-                // Speeds spanning the validation runs (Tables 3.2-3.4).
-                s.speed = match task {
-                    TaskKind::Bump => [1.5, 4.0],
-                    TaskKind::Ramp => [2.0, 4.0],
-                    _ => [1.0, 8.0],
-                };
-                s.obstacle_range = [1.0, 2.5];
-                c.physics_dt = OBSTACLE_PHYSICS_DT;
-                c.integrator = Integrator::Midpoint;
-                r.time = 0.02;
-                r.progress = 1.0;
-                c.terrain.ground = GroundKind::Flat;
-                t.area = [-1.0, 8.0, -1.5, 1.5];
-            }
-        }
+        super::tasks::apply_defaults(&mut c);
         c
     }
 
@@ -828,7 +776,7 @@ mod tests {
             c.validate().unwrap();
             let dt = match task {
                 TaskKind::Braking | TaskKind::Turning => crate::vehicle::DEFAULT_DT,
-                _ => OBSTACLE_PHYSICS_DT,
+                _ => crate::env::tasks::OBSTACLE_PHYSICS_DT,
             };
             assert_eq!(c.physics_dt, dt);
             assert_eq!(c.substeps(), (0.02 / dt).round() as usize);

@@ -4,17 +4,24 @@
 //!
 //! - `config`: tasks, control rate, sensors, terrain, rewards, episode ends ([`EnvConfig`]);
 //!   its domain randomisation is [`crate::randomization`]'s, shared with the studies;
+//! - `tasks`: one unit per task (braking, turning, traverse for bump/ramp/ditch) behind one
+//!   trait: defaults, scene, reward terms, own ends, path features ([`TaskInfo`] says what each
+//!   is);
+//! - `outcome`: the end reasons and the named reward terms a step reports;
+//! - `footprint`: the robot's plan-view outline and its collision test;
 //! - `observation`: the observation vector's layout, bounds and assembly;
-//! - `task`: end reasons, reward terms, the footprint collision test, the nominal turn;
-//! - `single`: one environment ([`Env`]): simulator, task state, RNG streams;
+//! - `single`: one environment ([`Env`]): simulator, task state, RNG streams, the common
+//!   substeps and ends;
 //! - `vector`: N environments stepped in one call over rayon ([`VectorEnv`]).
 //!
 //! The crate has no Gymnasium in it: `rough_terrain_env.envs` wraps these types.
 
 mod config;
+mod footprint;
 mod observation;
+mod outcome;
 mod single;
-mod task;
+mod tasks;
 mod vector;
 
 pub use config::{
@@ -22,8 +29,9 @@ pub use config::{
     SensorConfig, TaskKind, TaskSettings, TerminationConfig, TerrainConfig, TurnDirection,
 };
 pub use observation::ObservationLayout;
+pub use outcome::{EndReason, NUM_TERMS, REWARD_TERMS};
 pub use single::{Env, EpisodeSample, EpisodeStatus, RenderState, StepResult};
-pub use task::{EndReason, NUM_TERMS, REWARD_TERMS};
+pub use tasks::TaskInfo;
 pub use vector::{VectorBuffers, VectorEnv};
 
 #[cfg(test)]

@@ -20,9 +20,10 @@
 //! or infinite values are errors), maps it through the actuator models (drive:
 //! `DriveCommand::Throttle` or the lock brake, see [`DriveMapping`]; steering:
 //! `steer_command_from_normalized`), holds it for the physics substeps of one control period,
-//! then evaluates the reward terms and the end tests in this order: divergence (truncation),
-//! obstacle collision, rollover, chassis strike, leaving the area, spin, the task's own
-//! success or failure, the time limit (truncation).
+//! then evaluates the reward terms (the common ones here, the task's own from its unit in
+//! [`super::tasks`]) and the end tests in this order: divergence (truncation), obstacle
+//! collision, rollover, chassis strike, leaving the area, spin, the task's own success or
+//! failure, the time limit (truncation).
 
 use std::sync::Arc;
 
@@ -31,22 +32,21 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use super::config::{DriveMapping, EnvConfig, GroundKind, ResetOptions, TaskKind, TurnDirection};
+use super::config::{DriveMapping, EnvConfig, GroundKind, ResetOptions, TurnDirection};
+use super::footprint::Footprint;
 use super::observation::{ObservationLayout, LATERAL_BOUND, SCAN_OFFSET, TASK_OFFSET};
-use super::task::{
-    EndReason, Footprint, NominalCache, NominalTurn, Rect, TurnSpec, NUM_TERMS, TERM_CONTROL,
-    TERM_FAILURE, TERM_HAZARD, TERM_IMPACT, TERM_PROGRESS, TERM_SPEED, TERM_SUCCESS, TERM_TIME,
-    TERM_TRACKING,
+use super::outcome::{
+    EndReason, NUM_TERMS, TERM_CONTROL, TERM_FAILURE, TERM_IMPACT, TERM_SUCCESS, TERM_TIME,
 };
-use crate::actuators::steer_command_from_normalized;
-use crate::actuators::DriveCommand;
+use super::tasks::{self, NominalCache, ObsView, Scene, Start, StepView, TaskState};
+use crate::actuators::{steer_command_from_normalized, DriveCommand};
 use crate::error::{Result, SimError};
 use crate::maneuvers::{Integration, RunUp};
 use crate::numerics::{uniform_in, unit_uniform, wrap_angle};
 use crate::params::{RobotParams, GRAVITY};
 use crate::randomization::{apply, factor_index, Randomizer, TerrainMode, NUM_FACTORS};
 use crate::sensors::Accelerometer;
-use crate::terrain::{midpoint_displacement_in, Heightfield, Obstacle, Surface, Terrain};
+use crate::terrain::{midpoint_displacement_in, Heightfield, Surface, Terrain};
 use crate::vehicle::state::{OMEGA, SPIN_RATE, STEER, SUSP, VEL, WHEELS};
 use crate::vehicle::Simulator;
 
@@ -134,25 +134,20 @@ struct Episode {
     sensor: Accelerometer,
     sample: EpisodeSample,
     footprint: Footprint,
-    /// The Braking/Turning obstacle (its collision rectangle).
-    block: Option<Rect>,
-    /// x of the obstacle's leading and trailing edges.
+    /// The obstacle's leading and trailing edges (x) and the rectangle the footprint must not
+    /// touch (Braking, Turning).
     obstacle_x: [f64; 2],
-    nominal: Option<Arc<NominalTurn>>,
+    block: Option<super::footprint::Rect>,
+    task: TaskState,
     /// Hand-over pose: x, y, yaw.
     origin: [f64; 3],
     steps: u64,
     prev_action: [f64; 2],
     accel: [f64; 3],
-    potential: f64,
-    x_prev: f64,
     xy_prev: [f64; 2],
     yaw_prev: f64,
     heading: f64,
     distance: f64,
-    path_sq: f64,
-    path_len: f64,
-    slow_time: f64,
     peak_g: f64,
     terms: [f64; NUM_TERMS],
     end: EndReason,
@@ -236,25 +231,6 @@ impl Env {
     /// Control period, s.
     pub fn control_dt(&self) -> f64 {
         self.control_dt
-    }
-
-    /// The nominal turn for `speed` (Turning), from the shared cache.
-    pub(crate) fn nominal_turn(&self, speed: f64) -> Result<Arc<NominalTurn>> {
-        let c = &self.config;
-        let s = &c.task_settings;
-        self.nominals.get(
-            &c.params,
-            c.effects,
-            &TurnSpec {
-                speed,
-                settle_time: c.settle_time,
-                physics_dt: c.physics_dt,
-                substeps: self.substeps,
-                theta_max: s.theta_max,
-                rise_time: s.rise_time,
-                hold_time: s.hold_time,
-            },
-        )
     }
 
     /// Starts an episode (see the module docs) and writes its first observation into `obs`
@@ -366,35 +342,14 @@ impl Env {
 
     fn start_episode(&mut self, params: &RobotParams, sample: EpisodeSample) -> Result<Episode> {
         let c = self.config.clone();
-        let ts = &c.task_settings;
         let footprint = Footprint::of(params);
         let mut terrain = self.ground(sample.factors[NUM_FACTORS - 1], sample.terrain_seed)?;
         // Where the robot's front will be at the hand-over on flat ground.
         let front = sample.speed * c.settle_time + footprint.front;
         let x_obs = front + sample.obstacle_range;
-        let (block, obstacle) = match c.task {
-            TaskKind::Braking | TaskKind::Turning => {
-                let y0 = sample.obstacle_offset - 0.5 * sample.obstacle_width;
-                let y1 = sample.obstacle_offset + 0.5 * sample.obstacle_width;
-                let o = Obstacle::bump(x_obs, ts.obstacle_length, ts.obstacle_height)?
-                    .with_lateral_extent(y0, y1)?;
-                let rect = Rect {
-                    x0: x_obs,
-                    x1: x_obs + ts.obstacle_length,
-                    y0,
-                    y1,
-                };
-                (Some(rect), o)
-            }
-            TaskKind::Bump => (None, Obstacle::from_bump_params(x_obs, &ts.obstacles.bump)?),
-            TaskKind::Ramp => (None, Obstacle::from_ramp_params(x_obs, &ts.obstacles.ramp)?),
-            TaskKind::Ditch => (
-                None,
-                Obstacle::from_ditch_params(x_obs, &ts.obstacles.ditch)?,
-            ),
-        };
-        let obstacle_x = [obstacle.x_start(), obstacle.x_end()];
-        terrain.push_obstacle(obstacle);
+        let scene: Scene = tasks::scene(&c, &sample, x_obs)?;
+        let obstacle_x = [scene.obstacle.x_start(), scene.obstacle.x_end()];
+        terrain.push_obstacle(scene.obstacle);
         let mut sensor = Accelerometer::new(
             &params.accelerometer,
             c.physics_dt,
@@ -418,41 +373,39 @@ impl Env {
                 accel = s.specific_force;
             }
         })?;
-        let nominal = if c.task == TaskKind::Turning {
-            Some(self.nominal_turn(sample.speed)?)
-        } else {
-            None
-        };
         let p = sim.state().position();
         let yaw = sim.euler_angles().2;
-        let mut ep = Episode {
+        let origin = [p[0], p[1], yaw];
+        let task = TaskState::start(&Start {
+            config: &c,
+            sample: &sample,
+            sim: &sim,
+            footprint: &footprint,
+            scene: &scene,
+            origin,
+            nominals: &self.nominals,
+        })?;
+        Ok(Episode {
             sim,
             sensor,
             sample,
             footprint,
-            block,
             obstacle_x,
-            nominal,
-            origin: [p[0], p[1], yaw],
+            block: scene.block,
+            task,
+            origin,
             steps: 0,
             prev_action: [0.0, 0.0],
             accel,
-            potential: 0.0,
-            x_prev: p[0],
             xy_prev: [p[0], p[1]],
             yaw_prev: yaw,
             heading: 0.0,
             distance: 0.0,
-            path_sq: 0.0,
-            path_len: 0.0,
-            slow_time: 0.0,
             peak_g: 0.0,
             terms: [0.0; NUM_TERMS],
             end: EndReason::Running,
             divergence: None,
-        };
-        ep.potential = hazard_potential(&c, &ep);
-        Ok(ep)
+        })
     }
 
     fn check_obs_len(&self, obs: &[f32]) -> Result<()> {
@@ -526,8 +479,6 @@ impl Env {
         ep.sim.set_steer(steer)?;
         let mut strike = false;
         let mut peak: f64 = 0.0;
-        let mut min_speed = f64::INFINITY;
-        let braking = c.task == TaskKind::Braking;
         for _ in 0..substeps {
             match ep.sim.step() {
                 Ok(out) => {
@@ -538,9 +489,7 @@ impl Env {
                     if let Some(s) = ep.sensor.step(f, &mut self.noise_rng) {
                         ep.accel = s.specific_force;
                     }
-                    if braking {
-                        min_speed = min_speed.min(horizontal_speed(&ep.sim));
-                    }
+                    ep.task.substep(&ep.sim);
                 }
                 Err(e) => {
                     ep.divergence = Some(e.to_string());
@@ -572,101 +521,50 @@ impl Env {
         ep.distance += step_len;
         ep.xy_prev = [p[0], p[1]];
         let v = st.velocity_body();
-        let vw = q * Vector3::new(v[0], v[1], v[2]);
+        let vw = tasks::world_velocity(&q, v);
         let t = ep.steps as f64 * self.control_dt;
+        let view = StepView {
+            config: &c,
+            sim: &ep.sim,
+            footprint: &ep.footprint,
+            position: p,
+            orientation: q,
+            yaw,
+            velocity: v,
+            step_len,
+            steps: ep.steps,
+            heading: ep.heading,
+            control_dt: self.control_dt,
+        };
+        ep.task.reward(&view, &mut terms);
 
-        // Task terms.
-        match c.task {
-            TaskKind::Braking => {
-                let phi = hazard_potential(&c, ep);
-                terms[TERM_HAZARD] = phi - ep.potential;
-                ep.potential = phi;
-            }
-            TaskKind::Turning => {
-                let nom = ep.nominal.as_ref().expect("Turning has a nominal path");
-                let k = (ep.steps as usize).min(nom.steps());
-                let target = nominal_point(ep, nom, k);
-                let e2 = (p[0] - target[0]).powi(2) + (p[1] - target[1]).powi(2);
-                ep.path_sq += e2;
-                ep.path_len += step_len;
-                terms[TERM_TRACKING] = -w.tracking * e2 / (w.tracking_scale * w.tracking_scale);
-                let vs = ep.sample.speed;
-                terms[TERM_SPEED] = -w.speed * ((v[0] - vs) / vs).powi(2);
-            }
-            TaskKind::Bump | TaskKind::Ramp | TaskKind::Ditch => {
-                terms[TERM_PROGRESS] = w.progress * (p[0] - ep.x_prev);
-            }
-        }
-        ep.x_prev = p[0];
-
-        // Episode ends.
+        // Episode ends: the common ones, then the task's own, then the time limit.
         let term = &c.termination;
         let up_z = (q * Vector3::z()).z;
         let area = term.area;
         let hs = vw.x.hypot(vw.y);
-        let mut end = EndReason::Running;
-        if ep.divergence.is_some() {
-            end = EndReason::Diverged;
+        let end = if ep.divergence.is_some() {
+            EndReason::Diverged
         } else if ep.block.is_some_and(|r| {
             ep.footprint
                 .overlaps(p[0], p[1], yaw, term.collision_margin, &r)
         }) {
-            end = EndReason::Collision;
+            EndReason::Collision
         } else if up_z < term.rollover_angle.cos() {
-            end = EndReason::Rollover;
+            EndReason::Rollover
         } else if strike && term.chassis_strike {
-            end = EndReason::ChassisStrike;
+            EndReason::ChassisStrike
         } else if p[0] < area[0] || p[0] > area[1] || p[1] < area[2] || p[1] > area[3] {
-            end = EndReason::LeftArea;
+            EndReason::LeftArea
         } else if hs > term.spin_min_speed && (v[1].abs().atan2(v[0].abs())) > term.spin_slip_angle
         {
-            end = EndReason::Spin;
+            EndReason::Spin
         } else {
-            match c.task {
-                TaskKind::Braking => {
-                    let rect = ep.block.expect("Braking has an obstacle");
-                    let xmin = ep
-                        .footprint
-                        .corners(p[0], p[1], yaw, 0.0)
-                        .iter()
-                        .map(|c| c[0])
-                        .fold(f64::INFINITY, f64::min);
-                    if min_speed < c.task_settings.stop_speed {
-                        end = EndReason::Stopped;
-                    } else if xmin > rect.x1 {
-                        end = EndReason::Avoided;
-                    }
-                }
-                TaskKind::Turning => {
-                    let nom = ep.nominal.as_ref().expect("Turning has a nominal path");
-                    if ep.steps as usize >= nom.steps() {
-                        let target = ep.sample.turn_direction * nom.heading_change();
-                        end = if (ep.heading - target).abs() < c.task_settings.heading_tolerance {
-                            EndReason::TurnCompleted
-                        } else {
-                            EndReason::TurnIncomplete
-                        };
-                    }
-                }
-                TaskKind::Bump | TaskKind::Ramp | TaskKind::Ditch => {
-                    let b = ep.sim.model().params.body.cg_b;
-                    let rear_axle_x = p[0] + (q * Vector3::new(-b, 0.0, 0.0)).x;
-                    ep.slow_time = if v[0] < term.stuck_speed {
-                        ep.slow_time + self.control_dt
-                    } else {
-                        0.0
-                    };
-                    if rear_axle_x > ep.obstacle_x[1] + 0.05 {
-                        end = EndReason::Cleared;
-                    } else if ep.slow_time >= term.stuck_time - 1e-9 {
-                        end = EndReason::Stuck;
-                    }
-                }
+            match ep.task.end(&view) {
+                EndReason::Running if t >= c.time_limit - 1e-9 => EndReason::TimeLimit,
+                own => own,
             }
-            if end == EndReason::Running && t >= c.time_limit - 1e-9 {
-                end = EndReason::TimeLimit;
-            }
-        }
+        };
         if end.is_success() {
             terms[TERM_SUCCESS] = w.success;
         }
@@ -720,27 +618,18 @@ impl Env {
                 task[2] = -LATERAL_BOUND;
             }
         }
-        let (s, co) = yaw.sin_cos();
-        let to_body = |dx: f64, dy: f64| (co * dx + s * dy, -s * dx + co * dy);
-        match &ep.nominal {
-            Some(nom) => {
-                let k = (ep.steps as usize + 1).min(nom.steps());
-                let target = nominal_point(ep, nom, k);
-                let (bx, by) = to_body(target[0] - p[0], target[1] - p[1]);
-                task[3] = bx;
-                task[4] = by;
-                task[5] = wrap_angle(ep.sample.turn_direction * nom.heading[k] - ep.heading);
-            }
-            None => {
-                let (bx, by) = to_body(0.0, ep.origin[1] - p[1]);
-                task[3] = bx;
-                task[4] = by;
-                task[5] = wrap_angle(-yaw);
-            }
-        }
+        let path = ep.task.observe_path(&ObsView {
+            position: p,
+            yaw,
+            steps: ep.steps,
+            heading: ep.heading,
+            origin: ep.origin,
+        });
+        task[3..6].copy_from_slice(&path);
         task[6] = (ep.steps as f64 * self.control_dt / c.time_limit).min(1.0);
         let sc = &c.scan;
         if sc.rows > 0 {
+            let (s, co) = yaw.sin_cos();
             let terrain = ep.sim.terrain();
             let z0 = terrain.height(p[0], p[1]);
             let mid = 0.5 * (sc.cols as f64 - 1.0);
@@ -771,13 +660,7 @@ impl Env {
     /// Running measures of the current episode.
     pub fn status(&self) -> Option<EpisodeStatus> {
         let ep = self.ep.as_ref()?;
-        let path_error = match &ep.nominal {
-            Some(_) if ep.steps > 0 && ep.path_len > 0.0 => {
-                // Eq. 4.1 over the N = steps + 1 control instants (the first has zero error).
-                (ep.path_sq / (ep.steps + 1) as f64).sqrt() / ep.path_len
-            }
-            _ => f64::NAN,
-        };
+        let path_error = ep.task.path_error(ep.steps);
         Some(EpisodeStatus {
             steps: ep.steps,
             time: ep.steps as f64 * self.control_dt,
@@ -825,11 +708,7 @@ impl Env {
                 ([o.x_start(), o.x_end(), y0, y1], h)
             })
             .collect();
-        let nominal_path = ep.nominal.as_ref().map_or_else(Vec::new, |nom| {
-            (0..=nom.steps())
-                .map(|k| nominal_point(ep, nom, k))
-                .collect()
-        });
+        let nominal_path = ep.task.nominal_path();
         let a = self.config.termination.area;
         Some(RenderState {
             position: p,
@@ -844,52 +723,4 @@ impl Env {
             time: ep.steps as f64 * self.control_dt,
         })
     }
-}
-
-/// The nominal path's point k in the world (hand-over pose and turn direction applied).
-fn nominal_point(ep: &Episode, nom: &NominalTurn, k: usize) -> [f64; 2] {
-    let [x0, y0, yaw0] = ep.origin;
-    let (s, c) = yaw0.sin_cos();
-    let (nx, ny) = (nom.x[k], ep.sample.turn_direction * nom.y[k]);
-    [x0 + c * nx - s * ny, y0 + s * nx + c * ny]
-}
-
-fn horizontal_speed(sim: &Simulator<Terrain>) -> f64 {
-    let v = sim.state().velocity_body();
-    let vw = sim.orientation() * Vector3::new(v[0], v[1], v[2]);
-    vw.x.hypot(vw.y)
-}
-
-/// The braking hazard potential Φ = -w · min(2, max(0, v_x² / (2 a_ref) - gap) / 1 m) while the
-/// footprint is in the obstacle's lateral band and not past it, else 0: minus the overshoot of
-/// a stop at deceleration a_ref beyond the obstacle, in metres (capped at 2). The hazard term
-/// is Φ(s') - Φ(s), a potential-based shaping (Ng et al., 1999) that telescopes to
-/// Φ(s_T) - Φ(s_0) over an episode.
-fn hazard_potential(c: &EnvConfig, ep: &Episode) -> f64 {
-    let w = c.rewards.hazard;
-    let Some(rect) = ep.block else { return 0.0 };
-    if w == 0.0 {
-        return 0.0;
-    }
-    let sim = &ep.sim;
-    let p = sim.state().position();
-    let yaw = sim.euler_angles().2;
-    let corners = ep.footprint.corners(p[0], p[1], yaw, 0.0);
-    let (mut xmin, mut xmax, mut ymin, mut ymax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for [x, y] in corners {
-        xmin = xmin.min(x);
-        xmax = xmax.max(x);
-        ymin = ymin.min(y);
-        ymax = ymax.max(y);
-    }
-    if ymax < rect.y0 || ymin > rect.y1 || xmin > rect.x1 {
-        return 0.0;
-    }
-    let v = sim.state().velocity_body();
-    let vx = (sim.orientation() * Vector3::new(v[0], v[1], v[2]))
-        .x
-        .max(0.0);
-    let gap = rect.x0 - xmax;
-    let overshoot = vx * vx / (2.0 * c.task_settings.braking_deceleration) - gap;
-    -w * overshoot.clamp(0.0, 2.0)
 }

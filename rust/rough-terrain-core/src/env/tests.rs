@@ -6,7 +6,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::config::*;
 use super::observation::{SCAN_OFFSET, TASK_OFFSET};
-use super::task::NUM_TERMS;
+use super::outcome::NUM_TERMS;
 use super::*;
 use crate::closed_form::BrakingCase;
 use crate::params::GRAVITY;
@@ -439,7 +439,7 @@ fn braking_collision_and_stop() {
         "{t} for range {range}"
     );
     assert_eq!(
-        env.reward_terms()[super::task::TERM_FAILURE],
+        env.reward_terms()[super::outcome::TERM_FAILURE],
         -c.rewards.failure
     );
     // Stepping after the end is an error until reset.

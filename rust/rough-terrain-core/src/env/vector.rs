@@ -20,8 +20,9 @@ use rayon::prelude::*;
 
 use super::config::{EnvConfig, ResetOptions};
 use super::observation::ObservationLayout;
+use super::outcome::{EndReason, NUM_TERMS};
 use super::single::Env;
-use super::task::{EndReason, NominalCache, NUM_TERMS};
+use super::tasks::NominalCache;
 use crate::error::{Result, SimError};
 use crate::randomization::NUM_FACTORS;
 
