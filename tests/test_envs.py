@@ -185,9 +185,10 @@ def test_bad_options_and_arguments_raise_clear_errors() -> None:
 def test_bad_actions_raise_and_out_of_range_actions_are_clipped() -> None:
     env = gym.make("RoughTerrain/Turning-v0").unwrapped
     env.reset(seed=0)
-    with pytest.raises(ValueError, match=r"action\[0\]"):
+    # The core checks the values (the one check of actions), so the error is its own.
+    with pytest.raises(ParameterError, match=r"action\[0\]"):
         env.step(np.array([np.nan, 0.0], np.float32))
-    with pytest.raises(ValueError, match=r"action\[1\]"):
+    with pytest.raises(ParameterError, match=r"action\[1\]"):
         env.step(np.array([0.0, np.inf], np.float32))
     with pytest.raises(ValueError, match="shape"):
         env.step(np.zeros(3, np.float32))

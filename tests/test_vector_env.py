@@ -11,6 +11,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import rough_terrain_env  # noqa: F401 (registers the IDs)
+from rough_terrain_env import ParameterError
 from rough_terrain_env.envs import ENV_IDS, normal_randomization
 from rough_terrain_env.envs.base import REWARD_TERMS
 from rough_terrain_env.envs.vector import RoughTerrainVectorEnv
@@ -134,7 +135,7 @@ def test_vector_env_rejects_bad_actions_and_seeds() -> None:
         venv.step(np.zeros((2, 3), np.float32))
     bad = np.zeros((2, 2), np.float32)
     bad[1, 0] = np.nan
-    with pytest.raises(ValueError, match=r"actions\[1, 0\]"):
+    with pytest.raises(ParameterError, match=r"actions\[1, 0\]"):
         venv.step(bad)
     with pytest.raises(ValueError, match="seeds"):
         venv.reset(seed=[1, 2, 3])

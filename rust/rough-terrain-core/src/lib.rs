@@ -10,7 +10,7 @@
 //!   fractional-Brownian surfaces, the validation obstacles, and wheel-terrain contact;
 //! - [`tire`]: the Magic Formula tire (section 2.3.1);
 //! - [`actuators`]: steering servo and Ackermann linkage, DC motor drive and brakes;
-//! - [`sensors`]: the accelerometer and logger chain (Tables A.6, A.7);
+//! - `sensors`: the accelerometer and logger chain (Tables A.6, A.7), crate-private;
 //! - [`vehicle`]: the 15-DOF equations of motion, integrator and [`vehicle::Simulator`];
 //! - [`maneuvers`]: braking, turning and obstacle traversal (chapters 3 and 4);
 //! - [`closed_form`]: the analytic stopping distance (Appendix B.2), derived again;
@@ -18,7 +18,7 @@
 //!   for the environments' domain randomisation and the studies;
 //! - [`env`](mod@env): reinforcement-learning tasks, observations, vector stepping;
 //! - [`batch`]: many independent runs over all cores, in input order;
-//! - [`predict`]: maneuver outcome bands from a snapshot under parameter samples (the planner's
+//! - [`outcome_bands`]: maneuver outcome bands from a snapshot under parameter samples (the planner's
 //!   "trajectory band");
 //! - [`validation`]: simulation against closed forms, for tests and the command line;
 //! - [`throughput`]: whole-simulator speed, for `rough-terrain bench`.
@@ -37,7 +37,7 @@
 //! 5. `vehicle`
 //! 6. `maneuvers`
 //! 7. `batch`, `validation`, `throughput`
-//! 8. `predict`
+//! 8. `outcome_bands`
 //! 9. `env`
 #![warn(missing_docs)]
 // Guards are written `!(x > 0.0)` on purpose: NaN must take the guarded branch.
@@ -50,10 +50,10 @@ pub mod env;
 pub mod error;
 pub mod maneuvers;
 mod numerics;
+pub mod outcome_bands;
 pub mod params;
-pub mod predict;
 pub mod randomization;
-pub mod sensors;
+mod sensors;
 pub mod terrain;
 pub mod throughput;
 pub mod tire;

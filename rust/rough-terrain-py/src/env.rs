@@ -24,6 +24,7 @@ fn options(text: Option<&str>) -> PyResult<ResetOptions> {
     }
 }
 
+/// The (drive, steering) pair of a shape (2,) array; the core checks the values.
 fn action_pair(action: &PyReadonlyArray1<'_, f32>) -> PyResult<[f32; 2]> {
     let a = action.as_array();
     if a.len() != 2 {
@@ -35,16 +36,7 @@ fn action_pair(action: &PyReadonlyArray1<'_, f32>) -> PyResult<[f32; 2]> {
             ),
         ));
     }
-    let pair = [a[0], a[1]];
-    for (i, v) in pair.iter().enumerate() {
-        if !v.is_finite() {
-            return Err(bad_argument(
-                &format!("action[{i}]"),
-                format!("{v} is not finite (NaN or infinite actions are rejected)"),
-            ));
-        }
-    }
-    Ok(pair)
+    Ok([a[0], a[1]])
 }
 
 fn sample_dict<'py>(py: Python<'py>, env: &Env) -> PyResult<Option<Bound<'py, PyDict>>> {
@@ -369,15 +361,6 @@ impl PyVectorEnv {
         let a = actions
             .as_slice()
             .map_err(|e| bad_argument("actions", format!("must be C-contiguous ({e})")))?;
-        if let Some(k) = a.iter().position(|v| !v.is_finite()) {
-            return Err(bad_argument(
-                &format!("actions[{}, {}]", k / 2, k % 2),
-                format!(
-                    "{} is not finite (NaN or infinite actions are rejected)",
-                    a[k]
-                ),
-            ));
-        }
         let mut buf = VectorBuffers {
             obs: slice2_mut("obs", &mut obs)?,
             reward: slice_mut("reward", &mut reward)?,

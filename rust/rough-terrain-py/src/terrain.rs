@@ -1,10 +1,14 @@
 //! Bindings for `rough_terrain_core::terrain`: heightfields, fractal generators, the estimator,
 //! obstacle terrains and wheel contact. Arrays cross as float64 numpy arrays; heights are
-//! (ny, nx), row j along x.
+//! (ny, nx), row j along x. The surface queries are methods of the base class `Surface`, written
+//! once for both `Heightfield` and `Terrain`.
+
+use std::sync::Arc;
 
 use numpy::ndarray::ArrayViewD;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyReadonlyArray2, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
+use pyo3::PyClassInitializer;
 use rough_terrain_core::terrain::{
     self, Heightfield, Obstacle, Surface, Terrain, Vector3, WheelProbe,
 };
@@ -49,9 +53,9 @@ fn same_shape<'a>(
     Ok((xa, ya))
 }
 
-fn heights_of<'py, S: Surface>(
+fn heights_of<'py>(
     py: Python<'py>,
-    s: &S,
+    s: &dyn Surface,
     x: PyReadonlyArrayDyn<'py, f64>,
     y: PyReadonlyArrayDyn<'py, f64>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
@@ -63,9 +67,9 @@ fn heights_of<'py, S: Surface>(
 }
 
 /// Gradient (last axis: ∂z/∂x, ∂z/∂y) or normal (last axis: x, y, z).
-fn vectors_of<'py, S: Surface>(
+fn vectors_of<'py>(
     py: Python<'py>,
-    s: &S,
+    s: &dyn Surface,
     x: PyReadonlyArrayDyn<'py, f64>,
     y: PyReadonlyArrayDyn<'py, f64>,
     normal: bool,
@@ -88,9 +92,9 @@ fn vectors_of<'py, S: Surface>(
     Ok(arr.into_pyarray(py))
 }
 
-fn section_of<'py, S: Surface>(
+fn section_of<'py>(
     py: Python<'py>,
-    s: &S,
+    s: &dyn Surface,
     origin: (f64, f64),
     direction: (f64, f64),
     s0: f64,
@@ -117,8 +121,8 @@ fn section_of<'py, S: Surface>(
     Ok(arr.into_pyarray(py))
 }
 
-fn contact_of<S: Surface>(
-    s: &S,
+fn contact_of(
+    s: &dyn Surface,
     centre: (f64, f64, f64),
     axle: (f64, f64, f64),
     radius: f64,
@@ -142,26 +146,102 @@ fn contact_of<S: Surface>(
     }))
 }
 
+/// The queries every rigid surface answers (core `Surface`), written once: the base class of
+/// `Heightfield` and `Terrain`.
+#[pyclass(name = "Surface", module = "rough_terrain_env._core", subclass, frozen)]
+pub struct PySurface {
+    surface: Arc<dyn Surface>,
+}
+
+#[pymethods]
+impl PySurface {
+    fn height<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArrayDyn<'py, f64>,
+        y: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        heights_of(py, &*self.surface, x, y)
+    }
+
+    fn gradient<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArrayDyn<'py, f64>,
+        y: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        vectors_of(py, &*self.surface, x, y, false)
+    }
+
+    fn normal<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArrayDyn<'py, f64>,
+        y: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        vectors_of(py, &*self.surface, x, y, true)
+    }
+
+    fn section<'py>(
+        &self,
+        py: Python<'py>,
+        origin: (f64, f64),
+        direction: (f64, f64),
+        s0: f64,
+        s1: f64,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        section_of(py, &*self.surface, origin, direction, s0, s1)
+    }
+
+    #[pyo3(signature = (centre, axle, radius, width, slices = 3))]
+    fn wheel_contact(
+        &self,
+        centre: (f64, f64, f64),
+        axle: (f64, f64, f64),
+        radius: f64,
+        width: f64,
+        slices: usize,
+    ) -> PyResult<Option<ContactTuple>> {
+        contact_of(&*self.surface, centre, axle, radius, width, slices)
+    }
+}
+
 /// A regular-grid heightfield with bilinear interpolation (core `Heightfield`).
 #[pyclass(
     name = "Heightfield",
     module = "rough_terrain_env._core",
-    frozen,
-    from_py_object
+    extends = PySurface,
+    frozen
 )]
-#[derive(Clone)]
 pub struct PyHeightfield {
-    inner: Heightfield,
+    inner: Arc<Heightfield>,
+}
+
+impl PyHeightfield {
+    /// The Python object of `hf`: the surface base and the heightfield share it.
+    fn init(hf: Heightfield) -> PyClassInitializer<Self> {
+        let inner = Arc::new(hf);
+        let surface: Arc<dyn Surface> = inner.clone();
+        PyClassInitializer::from(PySurface { surface }).add_subclass(Self { inner })
+    }
+
+    fn object(py: Python<'_>, hf: Heightfield) -> PyResult<Py<Self>> {
+        Py::new(py, Self::init(hf))
+    }
 }
 
 #[pymethods]
 impl PyHeightfield {
     #[new]
     #[pyo3(signature = (heights, spacing, origin = (0.0, 0.0)))]
-    fn new(heights: PyReadonlyArray2<'_, f64>, spacing: f64, origin: (f64, f64)) -> PyResult<Self> {
-        Ok(Self {
-            inner: heightfield_from_array(&heights, spacing, origin)?,
-        })
+    fn new(
+        heights: PyReadonlyArray2<'_, f64>,
+        spacing: f64,
+        origin: (f64, f64),
+    ) -> PyResult<PyClassInitializer<Self>> {
+        Ok(Self::init(heightfield_from_array(
+            &heights, spacing, origin,
+        )?))
     }
 
     /// Heights, a new (ny, nx) array.
@@ -194,72 +274,12 @@ impl PyHeightfield {
         self.inner.section_tolerance()
     }
 
-    fn with_section_tolerance(&self, tolerance: f64) -> PyResult<Self> {
-        Ok(Self {
-            inner: self.inner.clone().with_section_tolerance(tolerance).py()?,
-        })
-    }
-
-    fn height<'py>(
-        &self,
-        py: Python<'py>,
-        x: PyReadonlyArrayDyn<'py, f64>,
-        y: PyReadonlyArrayDyn<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        heights_of(py, &self.inner, x, y)
-    }
-
-    fn gradient<'py>(
-        &self,
-        py: Python<'py>,
-        x: PyReadonlyArrayDyn<'py, f64>,
-        y: PyReadonlyArrayDyn<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        vectors_of(py, &self.inner, x, y, false)
-    }
-
-    fn normal<'py>(
-        &self,
-        py: Python<'py>,
-        x: PyReadonlyArrayDyn<'py, f64>,
-        y: PyReadonlyArrayDyn<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        vectors_of(py, &self.inner, x, y, true)
-    }
-
-    fn section<'py>(
-        &self,
-        py: Python<'py>,
-        origin: (f64, f64),
-        direction: (f64, f64),
-        s0: f64,
-        s1: f64,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        section_of(py, &self.inner, origin, direction, s0, s1)
-    }
-
-    #[pyo3(signature = (centre, axle, radius, width, slices = 3))]
-    fn wheel_contact(
-        &self,
-        centre: (f64, f64, f64),
-        axle: (f64, f64, f64),
-        radius: f64,
-        width: f64,
-        slices: usize,
-    ) -> PyResult<Option<ContactTuple>> {
-        contact_of(&self.inner, centre, axle, radius, width, slices)
-    }
-}
-
-impl PyTerrain {
-    fn with(&self, o: Obstacle, lateral: Option<(f64, f64)>) -> PyResult<Self> {
-        let o = match lateral {
-            Some((lo, hi)) => o.with_lateral_extent(lo, hi).py()?,
-            None => o,
-        };
-        Ok(Self {
-            inner: self.inner.clone().with_obstacle(o),
-        })
+    fn with_section_tolerance(&self, py: Python<'_>, tolerance: f64) -> PyResult<Py<Self>> {
+        let hf = (*self.inner)
+            .clone()
+            .with_section_tolerance(tolerance)
+            .py()?;
+        Self::object(py, hf)
     }
 }
 
@@ -267,12 +287,30 @@ impl PyTerrain {
 #[pyclass(
     name = "Terrain",
     module = "rough_terrain_env._core",
-    frozen,
-    from_py_object
+    extends = PySurface,
+    frozen
 )]
-#[derive(Clone)]
 pub struct PyTerrain {
-    inner: Terrain,
+    inner: Arc<Terrain>,
+}
+
+impl PyTerrain {
+    fn object(py: Python<'_>, terrain: Terrain) -> PyResult<Py<Self>> {
+        let inner = Arc::new(terrain);
+        let surface: Arc<dyn Surface> = inner.clone();
+        Py::new(
+            py,
+            PyClassInitializer::from(PySurface { surface }).add_subclass(Self { inner }),
+        )
+    }
+
+    fn with(&self, py: Python<'_>, o: Obstacle, lateral: Option<(f64, f64)>) -> PyResult<Py<Self>> {
+        let o = match lateral {
+            Some((lo, hi)) => o.with_lateral_extent(lo, hi).py()?,
+            None => o,
+        };
+        Self::object(py, (*self.inner).clone().with_obstacle(o))
+    }
 }
 
 #[pymethods]
@@ -280,53 +318,52 @@ impl PyTerrain {
     /// The plane z = z0 + gx x + gy y.
     #[staticmethod]
     #[pyo3(signature = (z0 = 0.0, gradient = (0.0, 0.0)))]
-    fn plane(z0: f64, gradient: (f64, f64)) -> PyResult<Self> {
-        Ok(Self {
-            inner: Terrain::plane(z0, [gradient.0, gradient.1]).py()?,
-        })
+    fn plane(py: Python<'_>, z0: f64, gradient: (f64, f64)) -> PyResult<Py<Self>> {
+        Self::object(py, Terrain::plane(z0, [gradient.0, gradient.1]).py()?)
     }
 
     #[staticmethod]
-    fn on_heightfield(ground: &PyHeightfield) -> Self {
-        Self {
-            inner: Terrain::on_heightfield(ground.inner.clone()),
-        }
+    fn on_heightfield(py: Python<'_>, ground: PyRef<'_, PyHeightfield>) -> PyResult<Py<Self>> {
+        Self::object(py, Terrain::on_heightfield((*ground.inner).clone()))
     }
 
     /// A copy with a bump (rectangular block) added.
     #[pyo3(signature = (x_start, length, height, lateral = None))]
     fn with_bump(
         &self,
+        py: Python<'_>,
         x_start: f64,
         length: f64,
         height: f64,
         lateral: Option<(f64, f64)>,
-    ) -> PyResult<Self> {
-        self.with(Obstacle::bump(x_start, length, height).py()?, lateral)
+    ) -> PyResult<Py<Self>> {
+        self.with(py, Obstacle::bump(x_start, length, height).py()?, lateral)
     }
 
     /// A copy with a ramp (incline, then a vertical drop-off) added.
     #[pyo3(signature = (x_start, length, height, lateral = None))]
     fn with_ramp(
         &self,
+        py: Python<'_>,
         x_start: f64,
         length: f64,
         height: f64,
         lateral: Option<(f64, f64)>,
-    ) -> PyResult<Self> {
-        self.with(Obstacle::ramp(x_start, length, height).py()?, lateral)
+    ) -> PyResult<Py<Self>> {
+        self.with(py, Obstacle::ramp(x_start, length, height).py()?, lateral)
     }
 
     /// A copy with a ditch (rectangular trench) added.
     #[pyo3(signature = (x_start, width, depth, lateral = None))]
     fn with_ditch(
         &self,
+        py: Python<'_>,
         x_start: f64,
         width: f64,
         depth: f64,
         lateral: Option<(f64, f64)>,
-    ) -> PyResult<Self> {
-        self.with(Obstacle::ditch(x_start, width, depth).py()?, lateral)
+    ) -> PyResult<Py<Self>> {
+        self.with(py, Obstacle::ditch(x_start, width, depth).py()?, lateral)
     }
 
     /// Obstacles as (kind, x_start, x_end, lateral or None).
@@ -350,75 +387,26 @@ impl PyTerrain {
             })
             .collect()
     }
-
-    fn height<'py>(
-        &self,
-        py: Python<'py>,
-        x: PyReadonlyArrayDyn<'py, f64>,
-        y: PyReadonlyArrayDyn<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        heights_of(py, &self.inner, x, y)
-    }
-
-    fn gradient<'py>(
-        &self,
-        py: Python<'py>,
-        x: PyReadonlyArrayDyn<'py, f64>,
-        y: PyReadonlyArrayDyn<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        vectors_of(py, &self.inner, x, y, false)
-    }
-
-    fn normal<'py>(
-        &self,
-        py: Python<'py>,
-        x: PyReadonlyArrayDyn<'py, f64>,
-        y: PyReadonlyArrayDyn<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        vectors_of(py, &self.inner, x, y, true)
-    }
-
-    fn section<'py>(
-        &self,
-        py: Python<'py>,
-        origin: (f64, f64),
-        direction: (f64, f64),
-        s0: f64,
-        s1: f64,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        section_of(py, &self.inner, origin, direction, s0, s1)
-    }
-
-    #[pyo3(signature = (centre, axle, radius, width, slices = 3))]
-    fn wheel_contact(
-        &self,
-        centre: (f64, f64, f64),
-        axle: (f64, f64, f64),
-        radius: f64,
-        width: f64,
-        slices: usize,
-    ) -> PyResult<Option<ContactTuple>> {
-        contact_of(&self.inner, centre, axle, radius, width, slices)
-    }
 }
 
 #[pyfunction]
 fn midpoint_displacement(
+    py: Python<'_>,
     iterations: u32,
     fractal_dimension: f64,
     size: f64,
     amplitude: f64,
     seed: u64,
-) -> PyResult<PyHeightfield> {
-    Ok(PyHeightfield {
-        inner: terrain::midpoint_displacement(iterations, fractal_dimension, size, amplitude, seed)
-            .py()?,
-    })
+) -> PyResult<Py<PyHeightfield>> {
+    let hf = terrain::midpoint_displacement(iterations, fractal_dimension, size, amplitude, seed);
+    PyHeightfield::object(py, hf.py()?)
 }
 
 #[pyfunction]
 #[pyo3(signature = (coarse, spacing, iterations, fractal_dimension, amplitude, seed, origin = (0.0, 0.0)))]
+#[allow(clippy::too_many_arguments)]
 fn densify(
+    py: Python<'_>,
     coarse: PyReadonlyArray2<'_, f64>,
     spacing: f64,
     iterations: u32,
@@ -426,24 +414,23 @@ fn densify(
     amplitude: f64,
     seed: u64,
     origin: (f64, f64),
-) -> PyResult<PyHeightfield> {
+) -> PyResult<Py<PyHeightfield>> {
     let c = heightfield_from_array(&coarse, spacing, origin)?;
-    Ok(PyHeightfield {
-        inner: terrain::densify(&c, iterations, fractal_dimension, amplitude, seed).py()?,
-    })
+    let hf = terrain::densify(&c, iterations, fractal_dimension, amplitude, seed).py()?;
+    PyHeightfield::object(py, hf)
 }
 
 #[pyfunction]
 fn spectral_surface(
+    py: Python<'_>,
     n: usize,
     fractal_dimension: f64,
     size: f64,
     rms: f64,
     seed: u64,
-) -> PyResult<PyHeightfield> {
-    Ok(PyHeightfield {
-        inner: terrain::spectral_surface(n, fractal_dimension, size, rms, seed).py()?,
-    })
+) -> PyResult<Py<PyHeightfield>> {
+    let hf = terrain::spectral_surface(n, fractal_dimension, size, rms, seed).py()?;
+    PyHeightfield::object(py, hf)
 }
 
 /// (D, H, lags, structure) of the variogram fit; `lags` None for the default lags.
@@ -470,6 +457,7 @@ fn estimate_fractal_dimension<'py>(
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PySurface>()?;
     m.add_class::<PyHeightfield>()?;
     m.add_class::<PyTerrain>()?;
     m.add_function(wrap_pyfunction!(midpoint_displacement, m)?)?;

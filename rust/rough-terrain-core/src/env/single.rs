@@ -428,16 +428,7 @@ impl Env {
                 "must have 2 entries (drive, steering)",
             ));
         }
-        for (i, a) in action.iter().enumerate() {
-            if !a.is_finite() {
-                return Err(SimError::invalid(
-                    format!("action[{i}]"),
-                    a,
-                    "must be finite (not NaN or infinite)",
-                ));
-            }
-        }
-        Ok(())
+        check_action_values(action, |k| format!("action[{k}]"))
     }
 
     /// Advances one control step with `action` = (drive, steering) and writes the next
@@ -722,5 +713,19 @@ impl Env {
             nominal_path,
             time: ep.steps as f64 * self.control_dt,
         })
+    }
+}
+
+/// Checks that every action value is finite, the one check of actions (NaN or infinite values
+/// are errors; out-of-range ones are legal and clipped by [`Env::step`]); `field` names value
+/// k in the error.
+pub(crate) fn check_action_values(actions: &[f32], field: impl Fn(usize) -> String) -> Result<()> {
+    match actions.iter().position(|a| !a.is_finite()) {
+        Some(k) => Err(SimError::invalid(
+            field(k),
+            actions[k],
+            "must be finite (not NaN or infinite)",
+        )),
+        None => Ok(()),
     }
 }

@@ -707,7 +707,7 @@ fn vector_env_checks_its_inputs() {
         .step(&[0.0, 0.0, f32::NAN, 0.0], &mut buf)
         .unwrap_err()
         .to_string();
-    assert!(err.contains("actions[1]"), "{err}");
+    assert!(err.contains("actions[1, 0]"), "{err}");
     // A partial reset leaves the other sub-environment alone.
     v.step(&[0.5, 0.0, 0.5, 0.0], &mut buf).unwrap();
     let before = buf.obs[dim..].to_vec();

@@ -21,7 +21,7 @@ use rayon::prelude::*;
 use super::config::{EnvConfig, ResetOptions};
 use super::observation::ObservationLayout;
 use super::outcome::{EndReason, NUM_TERMS};
-use super::single::Env;
+use super::single::{check_action_values, Env};
 use super::tasks::NominalCache;
 use crate::error::{Result, SimError};
 use crate::randomization::NUM_FACTORS;
@@ -362,20 +362,7 @@ impl VectorEnv {
                 format!("must have shape ({n}, 2)"),
             ));
         }
-        for (i, a) in actions.chunks(2).enumerate() {
-            Env::check_action(a).map_err(|e| match e {
-                SimError::InvalidValue {
-                    field,
-                    value,
-                    reason,
-                } => SimError::InvalidValue {
-                    field: format!("actions[{i}]: {field}"),
-                    value,
-                    reason,
-                },
-                other => other,
-            })?;
-        }
+        check_action_values(actions, |k| format!("actions[{}, {}]", k / 2, k % 2))?;
         for (i, e) in self.envs.iter().enumerate() {
             if e.sample().is_none() {
                 return Err(SimError::invalid(

@@ -1,10 +1,10 @@
-//! Bindings for `rough_terrain_core::predict`: the request and the prediction cross as JSON
+//! Bindings for `rough_terrain_core::outcome_bands`: the request and the prediction cross as JSON
 //! text (the core's serde types are the only definition of the format).
 
 use pyo3::prelude::*;
 use rough_terrain_core::batch::TerrainSpec;
 use rough_terrain_core::error::parse_json;
-use rough_terrain_core::predict::{predict, run_up_snapshot, PredictRequest};
+use rough_terrain_core::outcome_bands::{predict, run_up_snapshot, PredictRequest};
 use rough_terrain_core::vehicle::Effects;
 use rough_terrain_core::RobotParams;
 

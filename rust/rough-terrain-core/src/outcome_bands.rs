@@ -1,4 +1,4 @@
-//! Maneuver outcome prediction: the "trajectory band" of the thesis's planner (chapters 1 and 4).
+//! Maneuver outcome bands: the "trajectory band" of the thesis's planner (chapters 1 and 4).
 //!
 //! From a [`Snapshot`] of a running simulation, every candidate maneuver (brake, hold, hard
 //! turn left or right at several steer angles, ...) is simulated under each of M parameter
