@@ -24,6 +24,7 @@ fn options(text: Option<&str>) -> PyResult<ResetOptions> {
     }
 }
 
+/// The (drive, steering) pair of a shape (2,) array; the core checks the values.
 fn action_pair(action: &PyReadonlyArray1<'_, f32>) -> PyResult<[f32; 2]> {
     let a = action.as_array();
     if a.len() != 2 {
@@ -35,16 +36,7 @@ fn action_pair(action: &PyReadonlyArray1<'_, f32>) -> PyResult<[f32; 2]> {
             ),
         ));
     }
-    let pair = [a[0], a[1]];
-    for (i, v) in pair.iter().enumerate() {
-        if !v.is_finite() {
-            return Err(bad_argument(
-                &format!("action[{i}]"),
-                format!("{v} is not finite (NaN or infinite actions are rejected)"),
-            ));
-        }
-    }
-    Ok(pair)
+    Ok([a[0], a[1]])
 }
 
 fn sample_dict<'py>(py: Python<'py>, env: &Env) -> PyResult<Option<Bound<'py, PyDict>>> {
@@ -377,15 +369,6 @@ impl PyVectorEnv {
         let a = actions
             .as_slice()
             .map_err(|e| bad_argument("actions", format!("must be C-contiguous ({e})")))?;
-        if let Some(k) = a.iter().position(|v| !v.is_finite()) {
-            return Err(bad_argument(
-                &format!("actions[{}, {}]", k / 2, k % 2),
-                format!(
-                    "{} is not finite (NaN or infinite actions are rejected)",
-                    a[k]
-                ),
-            ));
-        }
         let mut buf = VectorBuffers {
             obs: slice2_mut("obs", &mut obs)?,
             reward: slice_mut("reward", &mut reward)?,
@@ -502,16 +485,26 @@ fn end_reasons(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     Ok(out)
 }
 
-/// The tasks in registration order: a list of dicts (task, id), e.g. `{"task": "braking",
-/// "id": "Braking-v0"}`.
+/// The tasks in registration order, what each is as the core defines it: a list of dicts with
+/// `task` (its config name, e.g. `"braking"`), `id` (`"Braking-v0"`), `reward_terms` (the
+/// names of the terms its reward can have, in term order), `end_reasons` (the reasons its
+/// episodes can end with, by code), `success` (those that are successes) and
+/// `default_config_json` (its default configuration).
 #[pyfunction]
 fn tasks(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     let out = PyList::empty(py);
     for t in TaskKind::ALL {
+        let info = t.info();
         let d = PyDict::new(py);
-        let name = serde_json::to_value(t).expect("task serialises");
-        d.set_item("task", name.as_str().expect("a task is a string"))?;
-        d.set_item("id", t.id())?;
+        d.set_item("task", info.name)?;
+        d.set_item("id", info.id)?;
+        let terms: Vec<&str> = info.reward_terms.iter().map(|&i| REWARD_TERMS[i]).collect();
+        d.set_item("reward_terms", terms)?;
+        let ends: Vec<&str> = info.end_reasons.iter().map(|r| r.name()).collect();
+        d.set_item("end_reasons", ends)?;
+        let success: Vec<&str> = info.successes().map(|r| r.name()).collect();
+        d.set_item("success", success)?;
+        d.set_item("default_config_json", EnvConfig::for_task(t).to_json())?;
         out.append(d)?;
     }
     Ok(out)

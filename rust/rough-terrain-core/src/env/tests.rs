@@ -6,7 +6,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::config::*;
 use super::observation::{SCAN_OFFSET, TASK_OFFSET};
-use super::task::NUM_TERMS;
+use super::outcome::NUM_TERMS;
 use super::*;
 use crate::closed_form::BrakingCase;
 use crate::params::GRAVITY;
@@ -440,7 +440,7 @@ fn braking_collision_and_stop() {
         "{t} for range {range}"
     );
     assert_eq!(
-        env.reward_terms()[super::task::TERM_FAILURE],
+        env.reward_terms()[super::outcome::TERM_FAILURE],
         -c.rewards.failure
     );
     // Stepping after the end is an error until reset.
@@ -708,7 +708,7 @@ fn vector_env_checks_its_inputs() {
         .step(&[0.0, 0.0, f32::NAN, 0.0], &mut buf)
         .unwrap_err()
         .to_string();
-    assert!(err.contains("actions[1]"), "{err}");
+    assert!(err.contains("actions[1, 0]"), "{err}");
     // A partial reset leaves the other sub-environment alone.
     v.step(&[0.5, 0.0, 0.5, 0.0], &mut buf).unwrap();
     let before = buf.obs[dim..].to_vec();

@@ -9,6 +9,7 @@
 mod braking;
 mod field_trial;
 mod history;
+mod run_up;
 mod traverse;
 mod turning;
 
@@ -25,3 +26,4 @@ pub use traverse::{
 pub use turning::{path_error, turning, TurningConfig, TurningResult};
 
 pub(crate) use braking::{horizontal_velocity, ForwardStop};
+pub(crate) use run_up::{Integration, RunUp};
