@@ -10,8 +10,8 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::actuators::drivetrain::DriveCommand;
 use crate::error::{Result, SimError};
+use crate::maneuvers::{Integration, RunUp};
 use crate::params::{
     RobotParams, STUDY_TERRAIN_AMPLITUDE, STUDY_TERRAIN_ITERATIONS, STUDY_TERRAIN_SIZE,
 };
@@ -65,22 +65,26 @@ pub fn reference_terrain() -> Result<Arc<Terrain>> {
 /// The reference robot on `terrain`: default parameters and effects, default step, at 3 m/s
 /// under the eq. 3.2 speed controller.
 pub fn reference_simulator(terrain: Arc<Terrain>) -> Result<Simulator<Terrain>> {
-    let mut sim = Simulator::new(
+    let run_up = RunUp {
+        start: [0.0; 3],
+        speed: 3.0,
+        steer: 0.0,
+        time: 0.0,
+    };
+    run_up.simulate(
         &RobotParams::default(),
         Effects::default(),
         terrain,
-        crate::vehicle::sim::DEFAULT_DT,
-    )?;
-    sim.place(0.0, 0.0, 0.0, 3.0)?;
-    sim.set_drive(DriveCommand::SpeedControl { v_des: 3.0 })?;
-    Ok(sim)
+        Integration::at(crate::vehicle::DEFAULT_DT),
+        |_| {},
+    )
 }
 
 /// Simulated time of one lap of the reference workload, s: 4.5 m at 3 m/s, within the 8 m
 /// terrain that starts 1 m behind the start line.
 const LAP_TIME: f64 = 1.5;
 
-/// Step `k` of the reference workload: back to the start line every [`LAP_TIME`] of simulated
+/// Step `k` of the reference workload: back to the start line every `LAP_TIME` of simulated
 /// time (so any step count stays on the fractal ground), a slow steering sweep (0.15 rad at
 /// 2 rad/s), one integrator step.
 pub fn reference_step(sim: &mut Simulator<Terrain>, k: u64) -> Result<()> {

@@ -5,11 +5,10 @@
 
 use std::sync::Arc;
 
-use rough_terrain_core::actuators::drivetrain::DriveCommand;
-use rough_terrain_core::actuators::steering::kinematic_turn_radius;
-use rough_terrain_core::maneuvers::traverse::obstacle_terrain;
+use rough_terrain_core::actuators::kinematic_turn_radius;
+use rough_terrain_core::actuators::DriveCommand;
 use rough_terrain_core::maneuvers::{
-    braking, traverse, BrakingConfig, ObstacleKind, TraverseConfig,
+    braking, obstacle_terrain, traverse, BrakingConfig, ObstacleKind, TraverseConfig,
 };
 use rough_terrain_core::params::{ObstacleParams, RobotParams, GRAVITY};
 use rough_terrain_core::terrain::{midpoint_displacement, Terrain};

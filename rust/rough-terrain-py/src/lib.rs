@@ -8,24 +8,26 @@ mod analysis;
 mod env;
 mod errors;
 mod maneuvers;
+mod outcome_bands;
 mod params;
-mod predict;
 mod studies;
 mod terrain;
 mod tire;
+mod unmodelled;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("DEFAULT_DT", rough_terrain_core::vehicle::sim::DEFAULT_DT)?;
+    m.add("DEFAULT_DT", rough_terrain_core::vehicle::DEFAULT_DT)?;
     analysis::register(m)?;
     env::register(m)?;
     errors::register(m)?;
     maneuvers::register(m)?;
+    outcome_bands::register(m)?;
     params::register(m)?;
-    predict::register(m)?;
     studies::register(m)?;
     terrain::register(m)?;
     tire::register(m)?;
+    unmodelled::register(m)?;
     Ok(())
 }

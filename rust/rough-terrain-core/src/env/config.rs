@@ -11,12 +11,13 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::randomization::{RandomizationConfig, Randomizer, NOMINAL_ROUGHNESS};
+use super::tasks::TaskInfo;
 use crate::error::{
     check_finite, check_non_negative, check_open_interval, check_positive, Result, SimError,
 };
 use crate::params::{ObstacleParams, RobotParams};
 use crate::params::{STUDY_TERRAIN_AMPLITUDE, STUDY_TERRAIN_ITERATIONS, STUDY_TERRAIN_SIZE};
+use crate::randomization::{factor_index, RandomizationConfig, Randomizer, NOMINAL_ROUGHNESS};
 use crate::vehicle::{Effects, Integrator};
 
 /// The tasks.
@@ -47,18 +48,12 @@ impl TaskKind {
 
     /// The Gymnasium name without namespace, e.g. `"Braking-v0"`.
     pub fn id(self) -> &'static str {
-        match self {
-            TaskKind::Braking => "Braking-v0",
-            TaskKind::Turning => "Turning-v0",
-            TaskKind::Bump => "Bump-v0",
-            TaskKind::Ramp => "Ramp-v0",
-            TaskKind::Ditch => "Ditch-v0",
-        }
+        self.info().id
     }
 
-    /// Whether the task is a traverse of a validation obstacle (bump, ramp, ditch).
-    pub fn is_traverse(self) -> bool {
-        matches!(self, TaskKind::Bump | TaskKind::Ramp | TaskKind::Ditch)
+    /// What the task is: names, reward terms, end reasons ([`TaskInfo`]).
+    pub fn info(self) -> &'static TaskInfo {
+        super::tasks::info(self)
     }
 }
 
@@ -90,7 +85,7 @@ pub enum GroundKind {
 pub struct TerrainConfig {
     /// Flat or fractal ground.
     pub ground: GroundKind,
-    /// Nominal fractal dimension D, in (2, 3) (see `randomization::NOMINAL_ROUGHNESS`).
+    /// Nominal fractal dimension D, in (2, 3) (see `crate::randomization::NOMINAL_ROUGHNESS`).
     pub roughness: f64,
     /// Midpoint-displacement passes N: (2^N + 1)² points (at most 10).
     pub iterations: u32,
@@ -371,15 +366,6 @@ impl Default for TerminationConfig {
     }
 }
 
-/// Physics step of the obstacle tasks (bump, ramp, ditch), s. The wheels strike the
-/// obstacles' sharp edges, which the fractal ground's default step
-/// ([`crate::vehicle::sim::DEFAULT_DT`]) resolves less well: the filtered peak acceleration at
-/// the validation bump (2.9 m/s), which the impact reward term reads, is 53.2 m/s² at 2 ms,
-/// 55.6 at 1 ms and 59.8 at the converged 0.25 ms of the traverse maneuver
-/// (`maneuvers::traverse::TRAVERSE_DT`). At 1 ms the tasks reproduce Table 3.2's outcomes
-/// (`env::tests`) at a quarter of the 0.25 ms step's cost.
-pub const OBSTACLE_PHYSICS_DT: f64 = 1.0e-3;
-
 /// Everything that defines an environment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -391,7 +377,7 @@ pub struct EnvConfig {
     /// Physics step, s; `1 / (control_hz · physics_dt)` must be an integer (the substeps).
     pub physics_dt: f64,
     /// Integration scheme of the physics: the default on fractal ground, the midpoint rule for
-    /// the obstacle tasks (see [`OBSTACLE_PHYSICS_DT`]).
+    /// the obstacle tasks (at their 1 ms step, which their sharp edges need).
     pub integrator: Integrator,
     /// Episode time limit after the hand-over (truncation), s.
     pub time_limit: f64,
@@ -426,12 +412,13 @@ pub struct EnvConfig {
 }
 
 impl EnvConfig {
-    /// The defaults of `task`.
+    /// The defaults of `task`: the common ones with the task's own changes (each task unit's
+    /// `Task::defaults`).
     pub fn for_task(task: TaskKind) -> Self {
         let mut c = Self {
             task,
             control_hz: 50.0,
-            physics_dt: crate::vehicle::sim::DEFAULT_DT,
+            physics_dt: crate::vehicle::DEFAULT_DT,
             integrator: Integrator::default(),
             time_limit: 5.0,
             settle_time: 0.1,
@@ -446,46 +433,7 @@ impl EnvConfig {
             rewards: RewardWeights::default(),
             termination: TerminationConfig::default(),
         };
-        let (s, r, t) = (&mut c.task_settings, &mut c.rewards, &mut c.termination);
-        match task {
-            TaskKind::Braking => {
-                r.time = 0.02;
-                r.hazard = 1.0;
-                // Room for a 6 m range plus the obstacle and the robot passing it.
-                c.terrain.size = 10.0;
-                c.terrain.origin = [-1.0, -5.0];
-                t.area = [-0.5, 8.5, -2.5, 2.5];
-            }
-            TaskKind::Turning => {
-                // Section 4.3.3: V_o = 4 m/s; the nominal turn clears an obstacle 3 m ahead.
-                s.speed = [4.0, 4.0];
-                s.obstacle_range = [3.0, 3.0];
-                s.obstacle_width = [0.8, 0.8];
-                s.obstacle_offset = [0.0, 0.0];
-                s.turn_direction = TurnDirection::Random;
-                r.tracking = 1.0;
-                r.speed = 0.2;
-                c.time_limit = 2.5;
-                c.terrain.size = 11.0;
-                c.terrain.origin = [-1.0, -5.5];
-                t.area = [-0.5, 9.5, -5.0, 5.0];
-            }
-            TaskKind::Bump | TaskKind::Ramp | TaskKind::Ditch => {
-                // Speeds spanning the validation runs (Tables 3.2-3.4).
-                s.speed = match task {
-                    TaskKind::Bump => [1.5, 4.0],
-                    TaskKind::Ramp => [2.0, 4.0],
-                    _ => [1.0, 8.0],
-                };
-                s.obstacle_range = [1.0, 2.5];
-                c.physics_dt = OBSTACLE_PHYSICS_DT;
-                c.integrator = Integrator::Midpoint;
-                r.time = 0.02;
-                r.progress = 1.0;
-                c.terrain.ground = GroundKind::Flat;
-                t.area = [-1.0, 8.0, -1.5, 1.5];
-            }
-        }
+        super::tasks::apply_defaults(&mut c);
         c
     }
 
@@ -536,6 +484,47 @@ impl EnvConfig {
 
     /// Checks every number; errors name the field (dotted) and the value.
     pub fn validate(&self) -> Result<()> {
+        self.validate_timing()?;
+        self.params.validate()?;
+        // The sensor chain's own limits (sample period, filter below Nyquist).
+        crate::sensors::Accelerometer::for_robot(
+            &self.params,
+            self.physics_dt,
+            self.sensor.accelerometer(),
+        )?;
+        self.scan.validate()?;
+        self.terrain.validate()?;
+        Randomizer::new(&self.randomization)?;
+        crate::randomization::EffectRandomizer::new(&self.randomization.effects)?;
+        self.validate_effect_draws()?;
+        self.task_settings.validate()?;
+        self.rewards.validate()?;
+        self.termination.validate()?;
+        self.sensor.noise_std.validate()
+    }
+
+    /// The sensor chain at each uniform draw's upper end and each normal draw's mean (a sensor
+    /// effect's frequency must lie below the physics step's Nyquist frequency).
+    fn validate_effect_draws(&self) -> Result<()> {
+        use crate::randomization::EffectDistribution;
+        for d in &self.randomization.effects {
+            let v = match d.distribution {
+                EffectDistribution::Uniform { high, .. } => high,
+                EffectDistribution::Normal { mean, .. } => mean,
+            };
+            let mut p = self.params.clone();
+            p.set_f64(&d.param, v)?;
+            crate::sensors::Accelerometer::for_robot(
+                &p,
+                self.physics_dt,
+                self.sensor.accelerometer(),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Control rate, physics step (a whole number of substeps), time limit and settling run.
+    fn validate_timing(&self) -> Result<()> {
         check_positive("control_hz", self.control_hz)?;
         check_positive("physics_dt", self.physics_dt)?;
         if self.physics_dt > 0.005 {
@@ -556,94 +545,133 @@ impl EnvConfig {
             ));
         }
         check_positive("time_limit", self.time_limit)?;
-        check_non_negative("settle_time", self.settle_time)?;
-        self.params.validate()?;
-        // The sensor chain's own limits (sample period, filter below Nyquist).
-        crate::sensors::Accelerometer::new(
-            &self.params.accelerometer,
-            self.physics_dt,
-            crate::sensors::AccelerometerConfig {
-                filter: self.sensor.filter,
-                noise: self.sensor.noise,
-                saturation: self.sensor.saturation,
-                quantisation: self.sensor.quantisation,
-            },
-        )?;
-        let sc = &self.scan;
-        if sc.rows > 32 || sc.cols > 32 || (sc.rows == 0) != (sc.cols == 0) {
+        check_non_negative("settle_time", self.settle_time)
+    }
+}
+
+impl SensorConfig {
+    /// The accelerometer chain's stages as this configuration switches them.
+    pub(crate) fn accelerometer(&self) -> crate::sensors::AccelerometerConfig {
+        crate::sensors::AccelerometerConfig {
+            filter: self.filter,
+            noise: self.noise,
+            saturation: self.saturation,
+            quantisation: self.quantisation,
+        }
+    }
+}
+
+impl ObservationNoise {
+    fn validate(&self) -> Result<()> {
+        for (name, v) in [
+            ("sensor.noise_std.velocity", self.velocity),
+            ("sensor.noise_std.angle", self.angle),
+            ("sensor.noise_std.rate", self.rate),
+            ("sensor.noise_std.wheel_speed", self.wheel_speed),
+            ("sensor.noise_std.suspension", self.suspension),
+            ("sensor.noise_std.steer", self.steer),
+            ("sensor.noise_std.scan", self.scan),
+        ] {
+            check_non_negative(name, v)?;
+        }
+        Ok(())
+    }
+}
+
+impl ScanConfig {
+    fn validate(&self) -> Result<()> {
+        if self.rows > 32 || self.cols > 32 || (self.rows == 0) != (self.cols == 0) {
             return Err(SimError::invalid(
                 "scan.rows",
-                format!("{} x {}", sc.rows, sc.cols),
+                format!("{} x {}", self.rows, self.cols),
                 "rows and cols must both be 0 or both lie in 1..=32",
             ));
         }
-        check_finite("scan.start", sc.start)?;
-        check_non_negative("scan.spacing_x", sc.spacing_x)?;
-        check_non_negative("scan.spacing_y", sc.spacing_y)?;
-        check_positive("scan.clip", sc.clip)?;
-        let tr = &self.terrain;
-        check_open_interval("terrain.roughness", tr.roughness, 2.0, 3.0)?;
-        if tr.iterations > 10 {
+        check_finite("scan.start", self.start)?;
+        check_non_negative("scan.spacing_x", self.spacing_x)?;
+        check_non_negative("scan.spacing_y", self.spacing_y)?;
+        check_positive("scan.clip", self.clip)
+    }
+}
+
+impl TerrainConfig {
+    fn validate(&self) -> Result<()> {
+        check_open_interval("terrain.roughness", self.roughness, 2.0, 3.0)?;
+        if self.iterations > 10 {
             return Err(SimError::invalid(
                 "terrain.iterations",
-                tr.iterations,
+                self.iterations,
                 "must lie in 0..=10",
             ));
         }
-        check_positive("terrain.size", tr.size)?;
-        check_non_negative("terrain.amplitude", tr.amplitude)?;
-        check_finite("terrain.origin[0]", tr.origin[0])?;
-        check_finite("terrain.origin[1]", tr.origin[1])?;
-        Randomizer::new(&self.randomization)?;
-        let s = &self.task_settings;
+        check_positive("terrain.size", self.size)?;
+        check_non_negative("terrain.amplitude", self.amplitude)?;
+        check_finite("terrain.origin[0]", self.origin[0])?;
+        check_finite("terrain.origin[1]", self.origin[1])
+    }
+}
+
+impl TaskSettings {
+    fn validate(&self) -> Result<()> {
         for (name, r) in [
-            ("task_settings.speed", s.speed),
-            ("task_settings.obstacle_range", s.obstacle_range),
-            ("task_settings.obstacle_width", s.obstacle_width),
-            ("task_settings.obstacle_offset", s.obstacle_offset),
+            ("task_settings.speed", self.speed),
+            ("task_settings.obstacle_range", self.obstacle_range),
+            ("task_settings.obstacle_width", self.obstacle_width),
+            ("task_settings.obstacle_offset", self.obstacle_offset),
         ] {
             check_range(name, r)?;
         }
-        check_positive("task_settings.speed[0]", s.speed[0])?;
-        check_positive("task_settings.obstacle_width[0]", s.obstacle_width[0])?;
-        check_positive("task_settings.obstacle_length", s.obstacle_length)?;
-        check_positive("task_settings.obstacle_height", s.obstacle_height)?;
-        s.obstacles.validate()?;
-        check_finite("task_settings.theta_max", s.theta_max)?;
-        check_positive("task_settings.rise_time", s.rise_time)?;
-        check_non_negative("task_settings.hold_time", s.hold_time)?;
-        check_positive("task_settings.heading_tolerance", s.heading_tolerance)?;
-        check_positive("task_settings.stop_speed", s.stop_speed)?;
-        check_positive("task_settings.braking_deceleration", s.braking_deceleration)?;
-        let r = &self.rewards;
+        check_positive("task_settings.speed[0]", self.speed[0])?;
+        check_positive("task_settings.obstacle_width[0]", self.obstacle_width[0])?;
+        check_positive("task_settings.obstacle_length", self.obstacle_length)?;
+        check_positive("task_settings.obstacle_height", self.obstacle_height)?;
+        self.obstacles.validate()?;
+        check_finite("task_settings.theta_max", self.theta_max)?;
+        check_positive("task_settings.rise_time", self.rise_time)?;
+        check_non_negative("task_settings.hold_time", self.hold_time)?;
+        check_positive("task_settings.heading_tolerance", self.heading_tolerance)?;
+        check_positive("task_settings.stop_speed", self.stop_speed)?;
+        check_positive(
+            "task_settings.braking_deceleration",
+            self.braking_deceleration,
+        )
+    }
+}
+
+impl RewardWeights {
+    fn validate(&self) -> Result<()> {
         for (name, v) in [
-            ("rewards.success", r.success),
-            ("rewards.failure", r.failure),
-            ("rewards.time", r.time),
-            ("rewards.control", r.control),
-            ("rewards.hazard", r.hazard),
-            ("rewards.progress", r.progress),
-            ("rewards.tracking", r.tracking),
-            ("rewards.speed", r.speed),
-            ("rewards.impact", r.impact),
+            ("rewards.success", self.success),
+            ("rewards.failure", self.failure),
+            ("rewards.time", self.time),
+            ("rewards.control", self.control),
+            ("rewards.hazard", self.hazard),
+            ("rewards.progress", self.progress),
+            ("rewards.tracking", self.tracking),
+            ("rewards.speed", self.speed),
+            ("rewards.impact", self.impact),
         ] {
             check_finite(name, v)?;
         }
-        check_positive("rewards.tracking_scale", r.tracking_scale)?;
-        check_non_negative("rewards.impact_threshold_g", r.impact_threshold_g)?;
-        let t = &self.termination;
+        check_positive("rewards.tracking_scale", self.tracking_scale)?;
+        check_non_negative("rewards.impact_threshold_g", self.impact_threshold_g)
+    }
+}
+
+impl TerminationConfig {
+    fn validate(&self) -> Result<()> {
         check_open_interval(
             "termination.rollover_angle",
-            t.rollover_angle,
+            self.rollover_angle,
             0.0,
             std::f64::consts::PI,
         )?;
-        check_positive("termination.spin_slip_angle", t.spin_slip_angle)?;
-        check_non_negative("termination.spin_min_speed", t.spin_min_speed)?;
-        check_positive("termination.stuck_time", t.stuck_time)?;
-        check_non_negative("termination.stuck_speed", t.stuck_speed)?;
-        check_non_negative("termination.collision_margin", t.collision_margin)?;
-        let a = t.area;
+        check_positive("termination.spin_slip_angle", self.spin_slip_angle)?;
+        check_non_negative("termination.spin_min_speed", self.spin_min_speed)?;
+        check_positive("termination.stuck_time", self.stuck_time)?;
+        check_non_negative("termination.stuck_speed", self.stuck_speed)?;
+        check_non_negative("termination.collision_margin", self.collision_margin)?;
+        let a = self.area;
         for (i, v) in a.iter().enumerate() {
             check_finite(&format!("termination.area[{i}]"), *v)?;
         }
@@ -653,18 +681,6 @@ impl EnvConfig {
                 format!("{a:?}"),
                 "must be [x_min < 0, x_max > 0, y_min < 0, y_max > 0] around the start",
             ));
-        }
-        let n = &self.sensor.noise_std;
-        for (name, v) in [
-            ("sensor.noise_std.velocity", n.velocity),
-            ("sensor.noise_std.angle", n.angle),
-            ("sensor.noise_std.rate", n.rate),
-            ("sensor.noise_std.wheel_speed", n.wheel_speed),
-            ("sensor.noise_std.suspension", n.suspension),
-            ("sensor.noise_std.steer", n.steer),
-            ("sensor.noise_std.scan", n.scan),
-        ] {
-            check_non_negative(name, v)?;
         }
         Ok(())
     }
@@ -708,7 +724,7 @@ pub struct ResetOptions {
     pub speed: Option<f64>,
     /// Terrain roughness D (overrides the randomised value).
     pub roughness: Option<f64>,
-    /// Factor values by name (`randomization::thesis_factors`), overriding the sampled ones.
+    /// Factor values by name (`crate::randomization::thesis_factors`), overriding the sampled ones.
     pub factors: BTreeMap<String, f64>,
     /// Robot parameters by dotted name, applied last (`RobotParams::set`).
     pub params: BTreeMap<String, Value>,
@@ -749,7 +765,7 @@ impl ResetOptions {
         }
         for (k, v) in &self.factors {
             check_finite(&format!("options.factors.{k}"), *v)?;
-            super::randomization::factor_index(k)?;
+            factor_index(k)?;
         }
         if let Some(v) = self.obstacle_range {
             check_finite("options.obstacle_range", v)?;
@@ -781,8 +797,8 @@ mod tests {
             let c = EnvConfig::for_task(task);
             c.validate().unwrap();
             let dt = match task {
-                TaskKind::Braking | TaskKind::Turning => crate::vehicle::sim::DEFAULT_DT,
-                _ => OBSTACLE_PHYSICS_DT,
+                TaskKind::Braking | TaskKind::Turning => crate::vehicle::DEFAULT_DT,
+                _ => crate::env::tasks::OBSTACLE_PHYSICS_DT,
             };
             assert_eq!(c.physics_dt, dt);
             assert_eq!(c.substeps(), (0.02 / dt).round() as usize);
@@ -802,7 +818,7 @@ mod tests {
         assert_eq!(c.params.tire.stiffness, d.params.tire.stiffness);
         assert_eq!(
             c.substeps() as f64,
-            (0.04 / crate::vehicle::sim::DEFAULT_DT).round()
+            (0.04 / crate::vehicle::DEFAULT_DT).round()
         );
         assert_eq!(c.rewards, d.rewards);
     }

@@ -6,9 +6,10 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::actuators::drivetrain::DriveCommand;
+use crate::actuators::DriveCommand;
 use crate::error::{check_finite, check_positive, Result};
 use crate::maneuvers::history::History;
+use crate::maneuvers::run_up::{Integration, RunUp};
 use crate::params::RobotParams;
 use crate::terrain::Surface;
 use crate::vehicle::{ContactUpdate, Effects, Integrator, Simulator};
@@ -53,7 +54,7 @@ impl Default for BrakingConfig {
             settle_time: 0.3,
             stop_speed: 0.01,
             max_time: 10.0,
-            dt: crate::vehicle::sim::DEFAULT_DT,
+            dt: crate::vehicle::DEFAULT_DT,
             integrator: Integrator::default(),
             contact_update: ContactUpdate::default(),
             record_every: 0,
@@ -89,15 +90,18 @@ pub fn braking<S: Surface + ?Sized>(
     check_positive("stop_speed", cfg.stop_speed)?;
     check_positive("max_time", cfg.max_time)?;
     crate::error::check_non_negative("settle_time", cfg.settle_time)?;
-    let mut sim = Simulator::new(params, effects, terrain, cfg.dt)?;
-    sim.set_integrator(cfg.integrator);
-    sim.set_contact_update(cfg.contact_update);
-    sim.place(cfg.start[0], cfg.start[1], cfg.heading, cfg.speed)?;
-    sim.set_drive(DriveCommand::SpeedControl { v_des: cfg.speed })?;
-    let settle_steps = (cfg.settle_time / cfg.dt).round() as u64;
-    for _ in 0..settle_steps {
-        sim.step()?;
-    }
+    let run_up = RunUp {
+        start: [cfg.start[0], cfg.start[1], cfg.heading],
+        speed: cfg.speed,
+        steer: 0.0,
+        time: cfg.settle_time,
+    };
+    let integration = Integration {
+        dt: cfg.dt,
+        integrator: cfg.integrator,
+        contact_update: cfg.contact_update,
+    };
+    let mut sim = run_up.simulate(params, effects, terrain, integration, |_| {})?;
     let t0 = sim.time();
     let p0 = sim.state().position();
     let stop = ForwardStop::at(&sim);

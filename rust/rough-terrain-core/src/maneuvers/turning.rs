@@ -7,13 +7,14 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::actuators::drivetrain::DriveCommand;
-use crate::actuators::steering::step_steer_command;
+use crate::actuators::step_steer_command;
 use crate::error::{check_finite, check_positive, Result, SimError};
 use crate::maneuvers::history::History;
+use crate::maneuvers::run_up::{Integration, RunUp};
+use crate::numerics::wrap_angle;
 use crate::params::RobotParams;
 use crate::terrain::Surface;
-use crate::vehicle::{ContactUpdate, Effects, Integrator, Simulator};
+use crate::vehicle::{ContactUpdate, Effects, Integrator};
 
 /// Settings of one turn.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -62,7 +63,7 @@ impl Default for TurningConfig {
             rise_time: 0.2,
             hold_time: 1.2,
             samples: 200,
-            dt: crate::vehicle::sim::DEFAULT_DT,
+            dt: crate::vehicle::DEFAULT_DT,
             integrator: Integrator::default(),
             contact_update: ContactUpdate::default(),
             record_every: 0,
@@ -108,15 +109,18 @@ pub fn turning<S: Surface + ?Sized>(
     if cfg.samples < 2 {
         return Err(SimError::invalid("samples", cfg.samples, "must be >= 2"));
     }
-    let mut sim = Simulator::new(params, effects, terrain, cfg.dt)?;
-    sim.set_integrator(cfg.integrator);
-    sim.set_contact_update(cfg.contact_update);
-    sim.place(cfg.start[0], cfg.start[1], cfg.heading, cfg.speed)?;
-    sim.set_drive(DriveCommand::SpeedControl { v_des: cfg.speed })?;
-    let settle_steps = (cfg.settle_time / cfg.dt).round() as u64;
-    for _ in 0..settle_steps {
-        sim.step()?;
-    }
+    let run_up = RunUp {
+        start: [cfg.start[0], cfg.start[1], cfg.heading],
+        speed: cfg.speed,
+        steer: 0.0,
+        time: cfg.settle_time,
+    };
+    let integration = Integration {
+        dt: cfg.dt,
+        integrator: cfg.integrator,
+        contact_update: cfg.contact_update,
+    };
+    let mut sim = run_up.simulate(params, effects, terrain, integration, |_| {})?;
     let t_start = sim.time();
     let p0 = sim.state().position();
     let yaw0 = sim.euler_angles().2;
@@ -157,9 +161,7 @@ pub fn turning<S: Surface + ?Sized>(
         rollover |=
             roll.abs() > std::f64::consts::FRAC_PI_2 || pitch.abs() > std::f64::consts::FRAC_PI_2;
         // Unwrap the yaw so that heading changes beyond ±π are counted.
-        let mut d = yaw - yaw_prev;
-        d -= (d / std::f64::consts::TAU).round() * std::f64::consts::TAU;
-        heading += d;
+        heading += wrap_angle(yaw - yaw_prev);
         yaw_prev = yaw;
     }
     Ok(TurningResult {

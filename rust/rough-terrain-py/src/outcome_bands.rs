@@ -1,10 +1,10 @@
-//! Bindings for `rough_terrain_core::predict`: the request and the prediction cross as JSON
+//! Bindings for `rough_terrain_core::outcome_bands`: the request and the prediction cross as JSON
 //! text (the core's serde types are the only definition of the format).
 
 use pyo3::prelude::*;
 use rough_terrain_core::batch::TerrainSpec;
 use rough_terrain_core::error::parse_json;
-use rough_terrain_core::predict::{predict, run_up_snapshot, PredictRequest};
+use rough_terrain_core::outcome_bands::{predict, run_up_snapshot, PredictRequest};
 use rough_terrain_core::vehicle::Effects;
 use rough_terrain_core::RobotParams;
 
@@ -26,7 +26,7 @@ fn predict_json(py: Python<'_>, request: &str, threads: Option<usize>) -> PyResu
 /// A snapshot (JSON) of the robot driven from (x, y, yaw) for `time` s at `speed` under the
 /// speed controller with steering command `steer`.
 #[pyfunction]
-#[pyo3(signature = (params, terrain, start, speed, steer=0.0, time=0.3, dt=rough_terrain_core::vehicle::sim::DEFAULT_DT, effects=None))]
+#[pyo3(signature = (params, terrain, start, speed, steer=0.0, time=0.3, dt=rough_terrain_core::vehicle::DEFAULT_DT, effects=None))]
 #[allow(clippy::too_many_arguments)]
 fn run_up_snapshot_json(
     py: Python<'_>,
