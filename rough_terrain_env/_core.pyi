@@ -3,6 +3,8 @@
 from collections.abc import Sequence
 from typing import Any, final
 
+from typing_extensions import disjoint_base
+
 __version__: str
 
 class RoughTerrainError(Exception): ...
@@ -25,6 +27,7 @@ from numpy.typing import NDArray  # noqa: E402
 # depth-weighted point and normal (see WheelContact in terrain.py).
 _Contact = tuple[float, tuple[float, float, float], tuple[float, float, float]]
 
+@disjoint_base
 class Surface:
     """A rigid surface z = f(x, y) (core ``Surface``): the queries of Heightfield and Terrain."""
 
