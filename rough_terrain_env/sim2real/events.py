@@ -11,6 +11,7 @@ for a softer onset) is common to both.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,3 +95,30 @@ def local_lag(a: FloatArray, b: FloatArray, dt: float, *, max_lag: float) -> flo
         if den < 0.0:
             shift += 0.5 * (c[j - 1] - c[j + 1]) / den
     return shift * dt
+
+
+def best_shift(tau: FloatArray, x: FloatArray, model: Callable[[FloatArray], FloatArray],
+               *, window: tuple[float, float], max_shift: float, step: float) -> float:
+    """The shift d (s) that minimises sum over the samples of ``x`` (channels x n, at ``tau``)
+    inside ``window`` of |x(tau) - model(tau + d)|², searched on a grid of ``step`` within
+    +-``max_shift`` and refined by a parabola through the best point and its neighbours.
+
+    This registers an event found by :func:`onset` to well under a sample: at an impact the
+    filtered trace rises by tens of m/s² within a few milliseconds, so a threshold crossing in
+    10 mg of noise still leaves a few tenths of a millisecond, and that much misalignment
+    alone would leave residuals of several m/s² on the impact's flanks.
+    """
+    sel = (tau >= window[0]) & (tau <= window[1])
+    if np.count_nonzero(sel) < 2:
+        return 0.0
+    ts = tau[sel]
+    xs = x[:, sel]
+    shifts = np.arange(-max_shift, max_shift + 0.5 * step, step)
+    cost = np.array([float(np.sum((xs - model(ts + d)) ** 2)) for d in shifts])
+    j = int(np.argmin(cost))
+    d = float(shifts[j])
+    if 0 < j < cost.size - 1:
+        den = cost[j - 1] - 2.0 * cost[j] + cost[j + 1]
+        if den > 0.0:
+            d += 0.5 * step * (cost[j - 1] - cost[j + 1]) / den
+    return d

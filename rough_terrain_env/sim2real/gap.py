@@ -1,18 +1,18 @@
 """The gap between a simulation and logged trials, measured against the trials' own
 repeatability.
 
-Definitions (per trial i, channel c, over the analysis window of N samples):
+Definitions (per trial i, channel c, over the analysis window of N samples at instants tau):
 
-- ``mse(a, b) = mean((a - b)²)``, on trial i's own sample instants;
 - repeatability of a set S of repeated trials (same maneuver, obstacle and speed set, each
-  registered to the others on its own front-contact event), per channel:
-  ``s²_S,c = median over pairs (i, j) of mse(x_i, x_j) / 2``: the mean-square distance of a
-  trial from the set's expected trace, which is what a perfect model's noise-free simulation
-  would leave (two trials differ by twice that);
-- normalised gap of a trial: ``g_i = mean_c [mse(x_i,c, sim_i,c) / s²_S(i),c] - 1``, so that 0
-  means the simulation is as close to the trial as the trials' own repeatability allows
-  (another trial of the set is, on average, at 1 on this scale, since it carries its own
-  scatter too), and 1 means twice the mean-square residual a perfect model would leave;
+  registered to the others on its own front-contact event), per channel and instant:
+  ``s²_S,c(tau)``, the variance across the set's trials at tau (each trial evaluated there by a
+  cubic spline), smoothed over :data:`SMOOTH` s and floored at the sensor's noise variance. The
+  spread of repeated trials is far from uniform in time: at an impact, trial-to-trial timing
+  and speed scatter make it tens of times the quiet approach's, which is the sensor noise;
+- normalised gap of a trial: ``g_i = mean over c and tau of (x_i - sim_i)² / s²_S(i)(tau) - 1``:
+  0 means the simulation is as close to the trial, instant by instant, as the set's trials are
+  to their mean (a model that gets each trial's speed right does a little better: negative
+  values), 1 means twice the mean-square residual the repeatability allows;
 - dataset gap: the mean of ``g_i`` over the trials, with a bootstrap interval over trials.
 
 Where there are no repeats (a set of one), ``s²`` falls back to the declared or estimated
@@ -45,6 +45,44 @@ def on_grid(tau_from: FloatArray, x: FloatArray, tau_to: FloatArray) -> FloatArr
     return np.asarray(out, dtype=np.float64)
 
 
+#: Width of the moving average over the variance profile, s (five logger periods at 200 Hz
+#: either side: with ten trials the raw variance at one instant scatters by about half its
+#: value).
+SMOOTH = 0.05
+
+
+@dataclass(frozen=True)
+class VarianceProfile:
+    """``s²(tau)`` of one set per channel on a uniform grid (see the module docs)."""
+
+    grid: FloatArray
+    variance: FloatArray  # channels x grid
+    trials: int
+    source: str  # "repeats" or "sensor_noise"
+
+    def at(self, tau: FloatArray) -> FloatArray:
+        """The profile at ``tau`` (channels x len(tau)), linear between grid points."""
+        return np.vstack([np.interp(tau, self.grid, v) for v in self.variance])
+
+
+def variance_profile(taus: Sequence[FloatArray], traces: Sequence[FloatArray],
+                     grid: FloatArray, noise_variance: FloatArray) -> VarianceProfile:
+    """The repeatability profile of a set of trials (``traces[k]``: channels x time on
+    ``taus[k]``) on ``grid``; with fewer than two trials, the noise variance everywhere."""
+    floor = np.asarray(noise_variance, dtype=np.float64)[:, None]
+    if len(traces) < 2:
+        return VarianceProfile(grid, np.repeat(floor, grid.size, axis=1), len(traces),
+                               "sensor_noise")
+    on = np.array([on_grid(t, x, grid) for t, x in zip(taus, traces, strict=True)])
+    var = on.var(axis=0, ddof=1)
+    dt = float(grid[1] - grid[0])
+    half = max(1, int(round(SMOOTH / dt / 2)))
+    kernel = np.ones(2 * half + 1) / (2 * half + 1)
+    padded = np.pad(var, ((0, 0), (half, half)), mode="edge")
+    smooth = np.vstack([np.convolve(v, kernel, mode="valid") for v in padded])
+    return VarianceProfile(grid, np.maximum(smooth, floor), len(traces), "repeats")
+
+
 @dataclass(frozen=True)
 class SetRepeatability:
     """``s²`` per channel of one set of repeated trials, and how it was obtained."""
@@ -73,8 +111,13 @@ def repeatability(taus: Sequence[FloatArray], traces: Sequence[FloatArray],
 
 
 def normalised_gap(data: FloatArray, sim: FloatArray, variance: FloatArray) -> FloatArray:
-    """``mse / s² - 1`` per channel for one trial."""
-    return mse(data, sim) / variance - 1.0
+    """``mean((data - sim)² / s²) - 1`` per channel for one trial; ``variance`` is per channel
+    (shape (channels,)) or per channel and instant (the shape of ``data``)."""
+    v = np.asarray(variance, dtype=np.float64)
+    if v.ndim == 1:
+        v = v[:, None]
+    d = np.asarray(data, dtype=np.float64) - np.asarray(sim, dtype=np.float64)
+    return np.mean(d * d / v, axis=-1) - 1.0
 
 
 def bootstrap_mean(values: FloatArray, *, level: float = 0.95, resamples: int = 2000,

@@ -1,0 +1,290 @@
+"""The blind check: the diagnosis on data whose cause it is not told, scored against the truth.
+
+Each case is drawn and written by a separate process (``python -m
+rough_terrain_env.sim2real.blind draw ...``): it draws the case's class and cause from the
+case's seed, writes the field dataset with the twin, writes the truth to a file outside the
+dataset, and writes the one thing the diagnosis is allowed to know beside the files: which
+effects the candidate library lacks for that case (``library.json``, the out-of-library
+class). The diagnosis then sees only the dataset folder and that list; the scorer reads the
+truth afterwards.
+
+Classes:
+
+- ``in_library``: one effect of the library at a random magnitude (log-uniform over 0.5-2
+  times its default; a signed parameter gets a random sign; a frequency a uniform draw over the
+  logger's band);
+- ``none``: no effect (only the nuisances: the robot's own parameter scatter, speeds, logger
+  start, sensor noise);
+- ``out_of_library``: an effect of the library at a random magnitude, left out of the candidate
+  library for that case;
+- ``fault``: a fault outside every model (a sensor scale error, a vibration, a logger clock
+  that runs fast), which must not be attributed to a physical effect.
+
+Scores (per class): top-1 accuracy and the truth inside the reported ambiguity set for the
+in-library cases whose effect is testable (the true effect, refitted with the factors, gives a
+significant held-out shrinkage), the median relative error of the fitted parameters, the
+held-out shrinkage against the true effect's, the false-attribution rate on no-effect data, the
+rate at which out-of-library cases are kept unexplained with cells holding the true effect's
+channel and band, and the faults attributed to no physical effect.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: The classes, in the order cases cycle through them.
+CLASSES = ("in_library", "none", "out_of_library", "fault")
+
+#: Effect kinds that are physical (the ones a fault must never be attributed to).
+PHYSICAL = ("drive", "chassis", "tire", "terrain")
+
+
+def draw(seed: int, klass: str) -> dict[str, Any]:
+    """The cause of case ``seed`` of class ``klass``: effects (name, params), faults, the
+    effects left out of the library, and the twin's seed."""
+    from rough_terrain_env.sim2real import twin
+
+    rng = np.random.default_rng([seed, 0xB11D])
+    registry = twin.effect_registry()
+    effects: list[dict[str, Any]] = []
+    faults: list[dict[str, Any]] = []
+    exclude: list[str] = []
+    if klass in ("in_library", "out_of_library"):
+        e = registry[int(rng.integers(len(registry)))]
+        params = {}
+        for p in e["params"]:
+            lo, hi, default = float(p["min"]), float(p["max"]), float(p["default"])
+            if p["unit"] == "Hz":
+                v = float(rng.uniform(35.0, 85.0))
+            else:
+                v = default * float(np.exp(rng.uniform(math.log(0.5), math.log(2.0))))
+                if lo < 0.0 and rng.random() < 0.5:
+                    v = -v
+            params[p["name"]] = float(np.clip(v, lo, hi))
+        effects.append({"name": e["name"], "params": params})
+        if klass == "out_of_library":
+            exclude.append(e["name"])
+    elif klass == "fault":
+        name = list(twin.FAULTS)[int(rng.integers(len(twin.FAULTS)))]
+        values = dict(twin.FAULTS[name])
+        for k, v in values.items():
+            if isinstance(v, float):
+                values[k] = v if k == "frequency" else (
+                    1.0 + (v - 1.0) * float(rng.uniform(0.7, 1.3)) if k == "factor"
+                    else v * float(rng.uniform(0.7, 1.3)))
+        if name == "scale":
+            values["channel"] = ("ax", "az")[int(rng.integers(2))]
+        faults.append({"name": name, "params": values})
+    elif klass != "none":
+        raise ValueError(f"unknown class {klass!r}; expected one of {CLASSES}")
+    return {"class": klass, "effects": effects, "faults": faults, "exclude": exclude,
+            "twin_seed": int(rng.integers(0, 2**31))}
+
+
+def write_case(seed: int, klass: str, out: Path, truth: Path, library: Path) -> None:
+    """The separate process's job: draw the case, write the dataset, the truth, the library."""
+    from rough_terrain_env.sim2real import twin
+
+    case = draw(seed, klass)
+    effects = [twin.EffectChoice(e["name"], e["params"]) for e in case["effects"]]
+    faults = [twin.FaultChoice(f["name"], f["params"]) for f in case["faults"]]
+    t = twin.make(out, seed=case["twin_seed"], effects=effects, faults=faults)
+    truth.write_text(json.dumps({"case": case, "twin": t.to_dict()}, indent=1))
+    library.write_text(json.dumps({"exclude": case["exclude"]}))
+
+
+@dataclass
+class CaseScore:
+    """How the diagnosis did on one case."""
+
+    seed: int
+    klass: str
+    truth: list[str]
+    accepted: list[str]
+    ambiguous: list[str]
+    unexplained: bool
+    top1: bool | None
+    in_ambiguity: bool | None
+    param_error: float | None
+    shrinkage_ratio: float | None
+    testable: bool | None
+    right_cells: bool | None
+    false_attribution: bool | None
+    wall_time: float
+
+
+def _true_cell(truth: dict[str, Any], folder: Path, opts: Any) -> tuple[str, tuple[float, float]]:
+    """Channel and band of the largest cell of the true effect's change of the traces."""
+    from rough_terrain_env.sim2real import cells
+    from rough_terrain_env.sim2real.diagnose import engine_for
+    from rough_terrain_env.sim2real.model import Point
+
+    eng = engine_for(folder, opts)
+    effects = {f"unmodelled.{e['name']}.{k}": v for e in truth["case"]["effects"]
+               for k, v in e["params"].items()}
+    idx = eng.test
+    base = eng.simulate(Point(), idx)
+    moved = eng.simulate(Point(effects=effects), idx)
+    total = np.zeros((3, len(cells.BANDS_HZ)))
+    for b, m, i in zip(base, moved, idx, strict=True):
+        diff = (m.x - b.x) / np.sqrt(eng.scale(i))
+        total += np.einsum("bct->cb", cells.band_components(diff, eng.dt) ** 2)
+    c, k = np.unravel_index(int(np.argmax(total)), total.shape)
+    lo, hi = cells.band_label(cells.BANDS_HZ[k], eng.dt)
+    return ("ax", "ay", "az")[c], (lo, hi)
+
+
+def score_case(seed: int, klass: str, folder: Path, truth: dict[str, Any], result: Any,
+               opts: Any, wall: float) -> CaseScore:
+    """Scores one diagnosed case against its truth."""
+    from rough_terrain_env.sim2real import twin
+    from rough_terrain_env.sim2real.diagnose import heldout_gap
+
+    kinds = {e["name"]: e["kind"] for e in twin.effect_registry()}
+    true_names = [e["name"] for e in truth["case"]["effects"]]
+    amb: list[str] = next((s for s in result.ambiguous
+                           if result.accepted and result.accepted[0] in s), [])
+    s = CaseScore(seed, klass, true_names, list(result.accepted), list(amb),
+                  bool(result.unexplained), None, None, None, None, None, None, None, wall)
+    if klass == "none":
+        s.false_attribution = bool(result.accepted)
+    elif klass == "fault":
+        s.false_attribution = any(kinds.get(n) in PHYSICAL for n in result.accepted)
+    elif klass == "in_library":
+        true = truth["case"]["effects"][0]
+        effects = {f"unmodelled.{true['name']}.{k}": v for k, v in true["params"].items()}
+        g_true, g_control, significant = heldout_gap(folder, effects, opts)
+        s.testable = significant
+        s.top1 = bool(result.accepted) and result.accepted[0] == true["name"]
+        s.in_ambiguity = s.top1 or true["name"] in amb
+        fitted = next((a for a in result.attribution if a.effect == true["name"]), None)
+        if fitted is not None:
+            errs = [abs(fitted.params[k] - v) / max(abs(v), 1e-12)
+                    for k, v in true["params"].items()]
+            s.param_error = float(np.median(errs))
+        shrink_true = g_control - g_true
+        shrink = result.gap_control.value - result.gap_after.value
+        s.shrinkage_ratio = float(shrink / shrink_true) if shrink_true > 0 else None
+    elif klass == "out_of_library":
+        channel, band = _true_cell(truth, folder, opts)
+        kept = not result.accepted and result.unexplained
+        s.false_attribution = bool(result.accepted)
+        cells_ = result.unexplained_cells[:3]
+        s.right_cells = kept and any(c.channel == channel and tuple(c.band) == band
+                                     for c in cells_)
+    return s
+
+
+def _rate(values: Sequence[bool | None]) -> dict[str, Any]:
+    v = [x for x in values if x is not None]
+    return {"rate": (sum(v) / len(v)) if v else None, "n": len(v)}
+
+
+def summarise(scores: Sequence[CaseScore]) -> dict[str, Any]:
+    """Per-class rates against the issue's targets."""
+    by = {k: [s for s in scores if s.klass == k] for k in CLASSES}
+    testable = [s for s in by["in_library"] if s.testable]
+    errs = [s.param_error for s in testable if s.param_error is not None and s.top1]
+    shrink = [s.shrinkage_ratio for s in testable if s.shrinkage_ratio is not None and s.top1]
+    return {
+        "cases": len(scores),
+        "in_library": {"cases": len(by["in_library"]), "testable": len(testable),
+                       "top1": _rate([s.top1 for s in testable]),
+                       "in_ambiguity_set": _rate([s.in_ambiguity for s in testable]),
+                       "median_param_error": float(np.median(errs)) if errs else None,
+                       "median_shrinkage_ratio": float(np.median(shrink)) if shrink else None},
+        "none": {"false_attribution": _rate([s.false_attribution for s in by["none"]])},
+        "out_of_library": {
+            "kept_unexplained": _rate([(not s.accepted) and s.unexplained
+                                       for s in by["out_of_library"]]),
+            "right_cells": _rate([s.right_cells for s in by["out_of_library"]])},
+        "fault": {"attributed_to_physical": _rate([s.false_attribution for s in by["fault"]])},
+        "targets": {"false_attribution_max": 0.05, "top1_min": 0.9, "in_ambiguity_min": 0.98,
+                    "param_error_max": 0.15, "shrinkage_min": 0.8,
+                    "kept_unexplained_min": 0.8, "right_cells_min": 0.8},
+        "details": [asdict(s) for s in scores],
+    }
+
+
+def run(*, cases: int, seed: int = 0, threads: int | None = None, progress: bool = True,
+        classes: Sequence[str] = CLASSES) -> dict[str, Any]:
+    """``cases`` per class; every case drawn and written by a separate process."""
+    from rough_terrain_env.sim2real.diagnose import Options, diagnose
+
+    opts = Options(threads=threads, seed=seed)
+    scores: list[CaseScore] = []
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="rt-blind-") as tmp:
+        root = Path(tmp)
+        for k in range(cases):
+            for klass in classes:
+                case_seed = seed * 100_003 + k * len(CLASSES) + CLASSES.index(klass)
+                out = root / f"case_{case_seed}"
+                truth_file = root / f"truth_{case_seed}.json"
+                library = root / f"library_{case_seed}.json"
+                subprocess.run([sys.executable, "-m", "rough_terrain_env.sim2real.blind",
+                                "draw", "--seed", str(case_seed), "--class", klass,
+                                "--out", str(out), "--truth", str(truth_file),
+                                "--library", str(library)], check=True)
+                exclude = json.loads(library.read_text())["exclude"]
+                t0 = time.perf_counter()
+                result = diagnose(out, exclude=exclude, options=opts)
+                wall = time.perf_counter() - t0
+                truth = json.loads(truth_file.read_text())
+                scores.append(score_case(case_seed, klass, out, truth, result, opts, wall))
+                if progress:
+                    s = scores[-1]
+                    print(f"[blind {len(scores)}/{cases * len(classes)}] {klass}: truth "
+                          f"{s.truth or '-'}, accepted {s.accepted or '-'}, unexplained "
+                          f"{s.unexplained} ({wall:.0f} s)", file=sys.stderr)
+    summary = summarise(scores)
+    summary["wall_time"] = time.perf_counter() - start
+    return summary
+
+
+def format_text(summary: dict[str, Any]) -> str:
+    """The summary against the targets."""
+    def r(d: dict[str, Any]) -> str:
+        return "n/a" if d["rate"] is None else f"{d['rate']:.0%} of {d['n']}"
+    il = summary["in_library"]
+    return "\n".join([
+        f"blind check: {summary['cases']} cases in {summary.get('wall_time', 0):.0f} s",
+        f"  in-library ({il['testable']} testable of {il['cases']}): top-1 {r(il['top1'])} "
+        f"(target 90 %), truth in ambiguity set {r(il['in_ambiguity_set'])} (98 %), median "
+        f"parameter error {il['median_param_error']} (15 %), median shrinkage ratio "
+        f"{il['median_shrinkage_ratio']} (0.8)",
+        f"  no effect: false attribution {r(summary['none']['false_attribution'])} (5 %)",
+        f"  out of library: kept unexplained {r(summary['out_of_library']['kept_unexplained'])}"
+        f" (80 %), right cells {r(summary['out_of_library']['right_cells'])} (80 %)",
+        f"  faults: attributed to a physical effect "
+        f"{r(summary['fault']['attributed_to_physical'])}"])
+
+
+def _main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m rough_terrain_env.sim2real.blind")
+    sub = parser.add_subparsers(dest="cmd", required=True)
+    d = sub.add_parser("draw", help="draw and write one case (the separate process)")
+    d.add_argument("--seed", type=int, required=True)
+    d.add_argument("--class", dest="klass", choices=CLASSES, required=True)
+    d.add_argument("--out", type=Path, required=True)
+    d.add_argument("--truth", type=Path, required=True)
+    d.add_argument("--library", type=Path, required=True)
+    args = parser.parse_args(argv)
+    write_case(args.seed, args.klass, args.out, args.truth, args.library)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(_main())

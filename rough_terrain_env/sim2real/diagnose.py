@@ -1,0 +1,891 @@
+"""The diagnosis: where the simulation departs from logged trials, which unmodelled effect
+explains it (or that none does), and how far the gap shrinks on trials it was not fitted to.
+The method and its definitions are in ``docs/sim2real.md``; :func:`diagnose` runs it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rough_terrain_env.field import load_dataset, nominal_sensor_overrides
+from rough_terrain_env.sim2real import cells, fit, gap, metrics
+from rough_terrain_env.sim2real.model import ForwardModel, Point, TrialRun
+from rough_terrain_env.sim2real.prepare import (
+    CHANNELS,
+    Left,
+    Prepared,
+    Settings,
+    SimTrace,
+    groups,
+    on_trial,
+    prepare,
+    registered,
+)
+from rough_terrain_env.sim2real.twin import effect_registry
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Options:
+    """The attribution's settings (each the diagnosis's choice, documented in the docs)."""
+
+    prepare: Settings = field(default_factory=Settings)
+    #: u = 3 sigma / mean of the Table 4.1 factors' normal priors (eq. 4.11's form): what
+    #: the owner's identification of Appendix A leaves uncertain.
+    prior_u: float = 0.3
+    #: Relative finite-difference step of a factor's sensitivity column.
+    factor_step: float = 0.05
+    #: Confidence level of the intervals.
+    level: float = 0.95
+    resamples: int = 2000
+    #: An effect must gain at least this (held out, normalised gap units) ...
+    min_gain: float = 0.05
+    #: ... and this fraction of the control's held-out gap.
+    min_relative_gain: float = 0.1
+    #: Signature test in the flagged cells: the fitted change's projection coefficient onto
+    #: the control's residual must lie in this range, and the cells' excess must drop by this.
+    signature_coefficient: tuple[float, float] = (0.5, 1.5)
+    signature_drop: float = 0.3
+    #: Cells flagged: the largest, until this share of the positive excess, at most 3.
+    flag_share: float = 0.6
+    #: Candidates refined by Gauss-Newton after the scan, and its iterations.
+    refine: int = 5
+    iterations: int = 2
+    #: Effects added at most.
+    max_effects: int = 3
+    #: A remaining held-out gap whose lower bound is above this is "unexplained".
+    unexplained_gap: float = 0.25
+    #: An effect whose largest scanned change is below this (mean square, repeatability
+    #: units) is not testable on these data.
+    testable_energy: float = 0.05
+    #: R² above which an effect's sensitivity is confounded with the factors'.
+    confounded_r2: float = 0.9
+    seed: int = 0
+    threads: int | None = None
+
+
+# --- results ---------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class GapSummary:
+    """A held-out (or all-trial) gap: mean with its interval, per channel and per phase."""
+
+    value: float
+    interval: tuple[float, float]
+    per_channel: dict[str, float]
+    per_phase: dict[str, float]
+    trials: int
+
+
+@dataclass(frozen=True)
+class Cell:
+    """A localisation cell and its share of the positive excess energy."""
+
+    channel: str
+    phase: str
+    window: tuple[float, float]
+    band: tuple[float, float]
+    share: float
+
+
+@dataclass(frozen=True)
+class Attribution:
+    """One candidate effect as fitted and tested."""
+
+    effect: str
+    params: dict[str, float]
+    gap_reduction: float
+    interval: tuple[float, float]
+    significant: bool
+    signature: dict[str, float]
+    accepted: bool
+    reason: str
+
+
+@dataclass(frozen=True)
+class TraceRecord:
+    """One trial's traces for the report's figures (not in the JSON): the data, the nominal
+    simulation and, for a held-out trial, the diagnosed model's, on the trial's ``tau``."""
+
+    file: str
+    group: str
+    tau: FloatArray
+    data: FloatArray
+    before: FloatArray
+    after: FloatArray | None
+
+
+@dataclass(frozen=True)
+class Result:
+    """Everything the diagnosis found (JSON via :meth:`to_dict`)."""
+
+    dataset: str
+    trials: int
+    left_out: list[Left]
+    repeatability: dict[str, dict[str, dict[str, float]]]
+    repeatability_source: dict[str, str]
+    gap_before: GapSummary
+    gap_control: GapSummary
+    gap_after: GapSummary
+    timing_error_ms: dict[str, float]
+    localization: list[Cell]
+    attribution: list[Attribution]
+    accepted: list[str]
+    ambiguous: list[list[str]]
+    not_testable: list[str]
+    confounded: list[dict[str, Any]]
+    parameter_drift: list[dict[str, Any]]
+    unexplained: bool
+    unexplained_cells: list[Cell]
+    literature: dict[str, Any]
+    runs: int
+    wall_time: float
+    options: dict[str, Any]
+    excluded_effects: list[str]
+    traces: list[TraceRecord] = field(default_factory=list, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready (the issue's keys first)."""
+        def gs(g: GapSummary) -> dict[str, Any]:
+            return asdict(g)
+        return {
+            "gap_before": gs(self.gap_before),
+            "gap_after": gs(self.gap_after),
+            "localization": [asdict(c) for c in self.localization],
+            "attribution": [asdict(a) for a in self.attribution],
+            "ambiguous": self.ambiguous,
+            "not_testable": self.not_testable,
+            "parameter_drift": self.parameter_drift,
+            "unexplained": self.unexplained,
+            "accepted": self.accepted,
+            "confounded": self.confounded,
+            "unexplained_cells": [asdict(c) for c in self.unexplained_cells],
+            "gap_control": gs(self.gap_control),
+            "timing_error_ms": self.timing_error_ms,
+            "repeatability": self.repeatability,
+            "repeatability_source": self.repeatability_source,
+            "literature": self.literature,
+            "dataset": self.dataset,
+            "trials": self.trials,
+            "left_out": [asdict(x) for x in self.left_out],
+            "excluded_effects": self.excluded_effects,
+            "runs": self.runs,
+            "wall_time": self.wall_time,
+            "options": self.options,
+        }
+
+
+# --- the engine ------------------------------------------------------------------------------
+
+@dataclass
+class _Fit:
+    """A fitted model: its point, its traces on the fitting and held-out trials."""
+
+    point: Point
+    train: list[SimTrace]
+    test: list[SimTrace] | None = None
+    objective: float = math.inf
+
+
+class _Engine:
+    def __init__(self, trials: list[Prepared], model: ForwardModel, range_si: float | None,
+                 opts: Options) -> None:
+        self.trials = trials
+        self.model = model
+        self.range_si = range_si
+        self.opts = opts
+        self.dt = float(np.median(np.diff(trials[0].tau)))
+        self.after = opts.prepare.window[1] + 0.15
+        self.sets = groups(trials)
+        # Fitting and held-out halves: alternate within each set, in manifest order.
+        self.train: list[int] = []
+        self.test: list[int] = []
+        for members in self.sets.values():
+            for j, i in enumerate(members):
+                (self.train if j % 2 == 0 else self.test).append(i)
+        self.train.sort()
+        self.test.sort()
+        self.factors = model.factors
+        self.sigma = np.array([max(opts.prior_u * f.nominal / 3.0, 1e-12) for f in self.factors])
+        self.profiles: dict[str, gap.VarianceProfile] = {}
+        self.var: list[FloatArray] = []
+        self.sources: dict[str, str] = {}
+        self.rep_spectrum: dict[str, FloatArray] = {}
+        self.left: list[Left] = []
+
+    # -- simulation --
+    def simulate(self, point: Point, idx: Sequence[int]) -> list[SimTrace]:
+        runs = self.model.simulate([(self.trials[i].obstacle, self.trials[i].speed, point)
+                                    for i in idx], after_contact=self.after)
+        out = []
+        for i, r in zip(idx, runs, strict=True):
+            if isinstance(r, Exception):
+                raise RuntimeError(f"{self.trials[i].file}: simulation failed: {r}") from r
+            assert isinstance(r, TrialRun)
+            out.append(on_trial(self.trials[i], r, self.range_si))
+        return out
+
+    def simulate_many(self, points: Sequence[Point], idx: Sequence[int]
+                      ) -> list[list[SimTrace]]:
+        """Several points over the same trials in one batch."""
+        req = [(self.trials[i].obstacle, self.trials[i].speed, p) for p in points for i in idx]
+        runs = self.model.simulate(req, after_contact=self.after)
+        out: list[list[SimTrace]] = []
+        k = 0
+        for _ in points:
+            row = []
+            for i in idx:
+                r = runs[k]
+                k += 1
+                if isinstance(r, Exception):
+                    raise RuntimeError(f"{self.trials[i].file}: simulation failed: {r}") from r
+                assert isinstance(r, TrialRun)
+                row.append(on_trial(self.trials[i], r, self.range_si))
+            out.append(row)
+        return out
+
+    # -- vectors --
+    def scale(self, i: int) -> FloatArray:
+        """The repeatability variance ``s²`` at trial i's instants (channels x n)."""
+        return self.var[i]
+
+    def model_vector(self, traces: Sequence[SimTrace], idx: Sequence[int]) -> FloatArray:
+        return np.concatenate([(tr.x / np.sqrt(self.scale(i))).ravel()
+                               for tr, i in zip(traces, idx, strict=True)])
+
+    def data_vector(self, idx: Sequence[int]) -> FloatArray:
+        return np.concatenate([(self.trials[i].x / np.sqrt(self.scale(i))).ravel()
+                               for i in idx])
+
+    def trial_gaps(self, traces: Sequence[SimTrace], idx: Sequence[int]) -> FloatArray:
+        """Normalised gap per trial and channel (len(idx) x 3)."""
+        return np.array([gap.normalised_gap(self.trials[i].x, tr.x, self.scale(i))
+                         for tr, i in zip(traces, idx, strict=True)])
+
+    # -- factors --
+    def factor_point(self, theta: FloatArray, effects: dict[str, float] | None = None) -> Point:
+        return Point({f.name: float(v) for f, v in zip(self.factors, theta, strict=True)},
+                     dict(effects or {}))
+
+    def factor_specs(self) -> list[fit.ParamSpec]:
+        return [fit.ParamSpec(f.name, f.nominal, f.nominal, float(s), f.nominal * 1e-3,
+                              f.nominal * 10.0, f.nominal * self.opts.factor_step)
+                for f, s in zip(self.factors, self.sigma, strict=True)]
+
+
+def _summary(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int],
+             opts: Options) -> GapSummary:
+    g = engine.trial_gaps(traces, idx)
+    per_trial = g.mean(axis=1)
+    m, lo, hi = gap.bootstrap_mean(per_trial, level=opts.level, resamples=opts.resamples,
+                                   seed=opts.seed)
+    per_phase: dict[str, list[float]] = {}
+    for tr, i in zip(traces, idx, strict=True):
+        p = engine.trials[i]
+        for ph in _phases(p, tr):
+            sel = (p.tau >= ph.t0) & (p.tau < ph.t1)
+            if not sel.any():
+                continue
+            e = gap.normalised_gap(p.x[:, sel], tr.x[:, sel], engine.scale(i)[:, sel])
+            per_phase.setdefault(ph.name, []).append(float(e.mean()))
+    return GapSummary(m, (lo, hi), {c: float(g[:, k].mean()) for k, c in enumerate(CHANNELS)},
+                      {k: float(np.mean(v)) for k, v in per_phase.items()}, len(idx))
+
+
+def _phases(p: Prepared, tr: SimTrace) -> list[cells.Phase]:
+    ev = tr.events
+    names = {"front_contact": "front_touch", "front_leave": "front_leave",
+             "rear_contact": "rear_touch", "rear_leave": "rear_leave", "landing": "landing"}
+    last = float(p.tau[-1]) + 1e-9
+    marks = {k: ev.get(v, last) for k, v in names.items()}
+    return cells.traverse_phases(marks, float(p.tau[0]), last)
+
+
+def _cell_excess(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
+                 ) -> tuple[FloatArray, list[cells.Phase]]:
+    """Mean per-sample excess energy per (channel, phase, band) over the trials, in
+    repeatability units: residual energy minus what repeatability predicts (per sample, one
+    unit spread over the bands as the repeats' own spectra spread it)."""
+    total = None
+    ref_phases: list[cells.Phase] = []
+    for tr, i in zip(traces, idx, strict=True):
+        p = engine.trials[i]
+        phases = _phases(p, tr)
+        if not ref_phases or len(phases) > len(ref_phases):
+            ref_phases = phases
+        r = (p.x - tr.x) / np.sqrt(engine.scale(i))
+        e = cells.cell_energies(r, p.tau, phases, engine.dt)
+        # Expected energy of a perfect model's residual in each cell (from the repeats).
+        e = e - _expected(engine, p, phases)
+        # Phases dropped by an early run end line up by name.
+        full = np.zeros((3, len(cells.TRAVERSE_PHASES), len(cells.BANDS_HZ)))
+        for j, ph in enumerate(phases):
+            full[:, cells.TRAVERSE_PHASES.index(ph.name), :] = e[:, j, :]
+        total = full if total is None else total + full
+    assert total is not None
+    return total / len(idx), ref_phases
+
+
+def _expected(engine: _Engine, p: Prepared, phases: Sequence[cells.Phase]) -> FloatArray:
+    """Energy a perfect model leaves per cell: the set's repeatability spectrum (unit total
+    per sample) times the phase's sample count."""
+    spec = engine.rep_spectrum[p.group]  # (3, bands), sums to 1 per channel
+    counts = np.array([np.count_nonzero((p.tau >= ph.t0) & (p.tau < ph.t1)) for ph in phases])
+    return spec[:, None, :] * counts[None, :, None]
+
+
+def _flag(excess: FloatArray, phases: Sequence[cells.Phase], dt: float, opts: Options
+          ) -> list[Cell]:
+    pos = np.clip(excess, 0.0, None)
+    total = float(pos.sum())
+    if total <= 0.0:
+        return []
+    order = np.argsort(pos.ravel())[::-1]
+    out: list[Cell] = []
+    by_name = {ph.name: ph for ph in phases}
+    acc = 0.0
+    for flat in order[:12]:
+        c, j, b = np.unravel_index(int(flat), pos.shape)
+        share = float(pos[c, j, b]) / total
+        if share <= 0.0:
+            break
+        name = cells.TRAVERSE_PHASES[j]
+        ph = by_name.get(name)
+        window = (ph.t0, ph.t1) if ph is not None else (math.nan, math.nan)
+        lo, hi = cells.band_label(cells.BANDS_HZ[b], dt)
+        out.append(Cell(CHANNELS[c], name, (round(window[0], 4), round(window[1], 4)),
+                        (lo, hi), round(share, 4)))
+        acc += share
+    return out
+
+
+def _flagged_mask(flag: Sequence[Cell], opts: Options) -> list[Cell]:
+    chosen: list[Cell] = []
+    acc = 0.0
+    for c in flag:
+        chosen.append(c)
+        acc += c.share
+        if acc >= opts.flag_share or len(chosen) == 3:
+            break
+    return chosen
+
+
+def _cell_vectors(engine: _Engine, residuals: Sequence[FloatArray], idx: Sequence[int],
+                  traces: Sequence[SimTrace], chosen: Sequence[Cell]) -> FloatArray:
+    """The band components of ``residuals`` (one channels x n array per trial, repeatability
+    units) restricted to the chosen cells, stacked into one vector."""
+    parts = []
+    for r, tr, i in zip(residuals, traces, idx, strict=True):
+        p = engine.trials[i]
+        comps = cells.band_components(r, engine.dt)
+        phases = {ph.name: ph for ph in _phases(p, tr)}
+        for c in chosen:
+            ph = phases.get(c.phase)
+            if ph is None:
+                continue
+            b = [cells.band_label(bb, engine.dt) for bb in cells.BANDS_HZ].index(list(c.band))
+            sel = (p.tau >= ph.t0) & (p.tau < ph.t1)
+            parts.append(comps[b, CHANNELS.index(c.channel), sel])
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+# --- effect scans ----------------------------------------------------------------------------
+
+def _scan_points(effect: dict[str, Any]) -> list[dict[str, float]]:
+    """Where an effect is first evaluated: magnitudes 0.3, 1 and 3 times its default (all its
+    non-negative parameters together, clipped to the bounds); for a signed parameter, its
+    default alone (the fit takes the sign from the sensitivity); a resonance or a bandwidth
+    (a frequency whose 0 means off) at three frequencies across the logger's band."""
+    params = effect["params"]
+    name = effect["name"]
+    base = {p["name"]: float(p["default"]) for p in params}
+    if any(p["unit"] == "Hz" for p in params):
+        freq = next(p["name"] for p in params if p["unit"] == "Hz")
+        return [{**base, freq: f} for f in (30.0, 55.0, 85.0)]
+    if any(float(p["min"]) < 0.0 for p in params):
+        return [base]
+    out = []
+    for m in (0.3, 1.0, 3.0):
+        out.append({p["name"]: float(np.clip(m * float(p["default"]), float(p["min"]),
+                                             float(p["max"]))) for p in params})
+    del name
+    return out
+
+
+def _overrides(effect: str, values: dict[str, float]) -> dict[str, float]:
+    return {f"unmodelled.{effect}.{k}": v for k, v in values.items()}
+
+
+def _param_steps(effect: dict[str, Any], values: dict[str, float]) -> dict[str, float]:
+    """Finite-difference steps for an effect's parameters at ``values``: 10 % of the value or
+    of the default, away from the nearer bound."""
+    steps = {}
+    for p in effect["params"]:
+        v = values[p["name"]]
+        h = 0.1 * max(abs(v), abs(float(p["default"])), 1e-9)
+        if v + h > float(p["max"]):
+            h = -h
+        steps[p["name"]] = h
+    return steps
+
+
+@dataclass
+class _Candidate:
+    effect: dict[str, Any]
+    values: dict[str, float]
+    theta: FloatArray
+    objective: float
+    largest_change: float
+    default_column: FloatArray
+    fit: _Fit | None = None
+
+
+def engine_for(folder: str | Path, opts: Options) -> _Engine:
+    """The dataset in ``folder`` loaded, prepared and split, its repeatability measured, and
+    the forward model of its robot."""
+    data = load_dataset(folder, on_error="exclude")
+    trials, left = prepare(data, opts.prepare)
+    if len(trials) < 4:
+        raise ValueError(f"{folder}: {len(trials)} usable trials (need at least 4); left out: "
+                         + "; ".join(f"{x.file}: {x.reason}" for x in left))
+    base = data.manifest.robot_params().with_overrides(
+        dict(nominal_sensor_overrides(data.manifest.sensor)))
+    model = ForwardModel(base, threads=opts.threads)
+    sensor = data.manifest.sensor
+    range_si = sensor.range.si() if sensor.range is not None else float(
+        base["accelerometer.range_g"]) * 9.80665
+    eng = _Engine(trials, model, range_si, opts)
+    eng.left = left
+    noise_var = np.full(3, (float(base["accelerometer.noise_rms_g"]) * 9.80665) ** 2)
+    w0, w1 = opts.prepare.window
+    grid = np.arange(w0, w1 + 0.5 * eng.dt, eng.dt)
+    for g, members in eng.sets.items():
+        prof = gap.variance_profile(registered(trials, members),
+                                    [trials[i].x for i in members], grid, noise_var)
+        eng.profiles[g] = prof
+        eng.sources[g] = prof.source
+    eng.var = [eng.profiles[p.group].at(p.tau) for p in trials]
+    for g, members in eng.sets.items():
+        eng.rep_spectrum[g] = _repeat_spectrum(eng, members)
+    return eng
+
+
+def _factor_jacobian(eng: _Engine, nominal_train: Sequence[SimTrace]
+                     ) -> tuple[FloatArray, FloatArray, list[fit.ParamSpec]]:
+    """The factors' sensitivity columns on the fitting half, at the nominal point."""
+    tr = eng.train
+    theta0 = np.array([f.nominal for f in eng.factors])
+    specs = eng.factor_specs()
+    m0 = eng.model_vector(nominal_train, tr)
+    steps = np.array([s.step for s in specs])
+    shifted = eng.simulate_many([eng.factor_point(theta0 + np.eye(len(specs))[k] * steps[k])
+                                 for k in range(len(specs))], tr)
+    jac = np.column_stack([(eng.model_vector(sh, tr) - m0) / steps[k]
+                           for k, sh in enumerate(shifted)])
+    return jac, theta0, specs
+
+
+def _refit_factors(eng: _Engine, effects: dict[str, float], jac: FloatArray,
+                   theta0: FloatArray, specs: list[fit.ParamSpec],
+                   start_train: Sequence[SimTrace] | None = None) -> _Fit:
+    """The factors refitted with ``effects`` held: Gauss-Newton steps on fresh simulations
+    (the factors' columns at the nominal point), as many as a candidate effect's refinement
+    takes (``1 + iterations``: the control gets the same fitting budget), each kept only if it
+    lowers the objective; evaluated on both halves."""
+    tr, te = eng.train, eng.test
+    d = eng.data_vector(tr)
+    theta = theta0.copy()
+    point = Point(effects=effects)
+    train = list(start_train) if start_train is not None else eng.simulate(point, tr)
+    obj = fit.objective(d - eng.model_vector(train, tr), theta, specs)
+    for _ in range(1 + eng.opts.iterations):
+        r = d - eng.model_vector(train, tr)
+        new = fit.gauss_newton_step(r, jac, theta, specs)
+        cand = eng.factor_point(new, effects)
+        cand_train = eng.simulate(cand, tr)
+        cand_obj = fit.objective(d - eng.model_vector(cand_train, tr), new, specs)
+        if cand_obj >= obj:
+            break
+        theta, point, train, obj = new, cand, cand_train, cand_obj
+    return _Fit(point, train, eng.simulate(point, te), obj)
+
+
+def heldout_gap(folder: str | Path, effects: dict[str, float], opts: Options
+                ) -> tuple[float, float, bool]:
+    """For scoring: the held-out gap of the model with ``effects`` (the factors refitted), the
+    control's (factors refitted alone), and whether the effect's gain is significant."""
+    eng = engine_for(folder, opts)
+    nominal_train = eng.simulate(Point(), eng.train)
+    jac, theta0, specs = _factor_jacobian(eng, nominal_train)
+    with_effect = _refit_factors(eng, effects, jac, theta0, specs)
+    control = _refit_factors(eng, {}, jac, theta0, specs)
+    g_e = eng.trial_gaps(with_effect.test or [], eng.test).mean(axis=1)
+    g_c = eng.trial_gaps(control.test or [], eng.test).mean(axis=1)
+    _, lo, _ = gap.bootstrap_mean(g_c - g_e, level=opts.level, resamples=opts.resamples,
+                                  seed=opts.seed)
+    return float(g_e.mean()), float(g_c.mean()), lo > 0.0
+
+
+def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
+             options: Options | None = None) -> Result:
+    """Runs the diagnosis on the field dataset in ``folder`` (see the module docs)."""
+    opts = options or Options()
+    start = time.perf_counter()
+    unknown = set(exclude) - {e["name"] for e in effect_registry()}
+    if unknown:
+        raise ValueError(f"--exclude: unknown effects {sorted(unknown)}")
+    registry = [e for e in effect_registry() if e["name"] not in set(exclude)]
+    eng = engine_for(folder, opts)
+    trials, left, model = eng.trials, eng.left, eng.model
+    sources = eng.sources
+    every = list(range(len(trials)))
+
+    # Nominal model on every trial.
+    nominal = eng.simulate(Point(), every)
+    gap_before = _summary(eng, nominal, every, opts)
+    excess, phases = _cell_excess(eng, nominal, every)
+    localization = _flag(excess, phases, eng.dt, opts)
+    timing = _timing(eng, nominal, every)
+    literature = _literature(eng, nominal, every)
+
+    # Sensitivities of the factors on the fitting half, and the control: the factors
+    # refitted alone.
+    tr = eng.train
+    te = eng.test
+    nominal_train = [nominal[i] for i in tr]
+    jac, theta0, specs = _factor_jacobian(eng, nominal_train)
+    m0 = eng.model_vector(nominal_train, tr)
+    d = eng.data_vector(tr)
+    r0 = d - m0
+    control = _refit_factors(eng, {}, jac, theta0, specs, nominal_train)
+    theta_c = np.array([control.point.factors.get(f.name, f.nominal) for f in eng.factors])
+    gap_control = _summary(eng, control.test or [], te, opts)
+    drift = [{"factor": f.name, "symbol": f.symbol, "nominal": f.nominal,
+              "fitted": float(v), "shift_sigma": float((v - f.nominal) / s)}
+             for f, v, s in zip(eng.factors, theta_c, eng.sigma, strict=True)
+             if abs((v - f.nominal) / s) >= 1.0]
+
+    # Effects: scan, linear fit of the factors at each scan point, then refine the best.
+    scan_specs = [(e, pt) for e in registry for pt in _scan_points(e)]
+    scanned = eng.simulate_many([Point(effects=_overrides(e["name"], pt))
+                                 for e, pt in scan_specs], tr)
+    candidates: dict[str, _Candidate] = {}
+    for (e, pt), traces in zip(scan_specs, scanned, strict=True):
+        delta = eng.model_vector(traces, tr) - m0
+        energy = float(delta @ delta) / delta.size
+        theta = fit.gauss_newton_step(r0 - delta, jac, theta0, specs)
+        obj = fit.objective(r0 - delta - jac @ (theta - theta0), theta, specs)
+        values = dict(pt)
+        signed = [p for p in e["params"] if float(p["min"]) < 0.0]
+        if signed:
+            # Linear in a small signed offset: the best multiple of the default direction.
+            both = np.column_stack([jac, delta])
+            sp = [*specs, fit.ParamSpec("m", 0.0, 0.0, None, -20.0, 20.0, 1.0)]
+            sol = fit.gauss_newton_step(r0, both, np.append(theta0, 0.0), sp)
+            m = float(sol[-1])
+            values = {p["name"]: float(np.clip(m * float(p["default"]), float(p["min"]),
+                                               float(p["max"]))) for p in e["params"]}
+            theta = sol[:-1]
+            obj = fit.objective(r0 - both @ (sol - np.append(theta0, 0.0)), theta, specs)
+        prev = candidates.get(e["name"])
+        largest = max(energy, prev.largest_change if prev else 0.0)
+        column = delta if (prev is None or pt == _scan_points(e)[len(_scan_points(e)) // 2]
+                           ) else prev.default_column
+        if prev is None or obj < prev.objective:
+            candidates[e["name"]] = _Candidate(e, values, theta, obj, largest, column)
+        else:
+            prev.largest_change = largest
+            prev.default_column = column
+
+    not_testable = sorted(n for n, c in candidates.items()
+                          if c.largest_change < opts.testable_energy)
+    confounded = []
+    for n, c in candidates.items():
+        if n in not_testable:
+            continue
+        r2 = fit.explained_fraction(c.default_column, jac)
+        if r2 >= opts.confounded_r2:
+            coef, *_ = np.linalg.lstsq(jac, c.default_column, rcond=None)
+            weight = np.abs(coef) * np.linalg.norm(jac, axis=0)
+            confounded.append({"effect": n, "with": eng.factors[int(np.argmax(weight))].name,
+                               "r2": round(r2, 4)})
+    blocked = set(not_testable) | {c["effect"] for c in confounded}
+    ranked = sorted((c for n, c in candidates.items() if n not in blocked),
+                    key=lambda c: c.objective)
+    refined = [_refine(eng, c, jac, m0, r0, d, theta0, specs, opts) for c in ranked[:opts.refine]]
+
+    # Held-out test of every refined candidate against the control, then acceptance.
+    test_traces = eng.simulate_many([c.fit.point for c in refined if c.fit is not None], te)
+    for c, traces in zip([c for c in refined if c.fit is not None], test_traces, strict=True):
+        assert c.fit is not None
+        c.fit.test = traces
+    control_resid = [(trials[i].x - t.x) / np.sqrt(eng.scale(i))
+                     for t, i in zip(control.test or [], te, strict=True)]
+    c_excess, c_phases = _cell_excess(eng, control.test or [], te)
+    flagged = _flagged_mask(_flag(c_excess, c_phases, eng.dt, opts), opts)
+    # Every screened candidate counts as a test: the refined ones were picked from them.
+    k_tests = max(1, len(ranked))
+    adj = 1.0 - (1.0 - opts.level) / k_tests
+    control_gaps = eng.trial_gaps(control.test or [], te).mean(axis=1)
+    attributions: list[Attribution] = []
+    gains: dict[str, FloatArray] = {}
+    for c in refined:
+        assert c.fit is not None and c.fit.test is not None
+        g = eng.trial_gaps(c.fit.test, te).mean(axis=1)
+        gain = control_gaps - g
+        gains[c.effect["name"]] = gain
+        mean, lo, hi = gap.bootstrap_mean(gain, level=2 * adj - 1, resamples=opts.resamples,
+                                          seed=opts.seed)
+        change = [(t.x - ct.x) / np.sqrt(eng.scale(i))
+                  for t, ct, i in zip(c.fit.test, control.test or [], te, strict=True)]
+        sig = _signature(eng, change, control_resid, te, control.test or [], flagged)
+        rel = mean / max(float(np.mean(control_gaps)), 1e-9)
+        significant = lo > 0.0
+        ok_sig = (opts.signature_coefficient[0] <= sig["coefficient"]
+                  <= opts.signature_coefficient[1] and sig["cell_drop"] >= opts.signature_drop)
+        accepted = significant and mean >= opts.min_gain and rel >= opts.min_relative_gain \
+            and ok_sig
+        reason = ("accepted" if accepted else
+                  "held-out gain not significant" if not significant else
+                  "held-out gain too small" if mean < opts.min_gain or
+                  rel < opts.min_relative_gain else
+                  "does not reproduce the residual's signature in the flagged cells")
+        attributions.append(Attribution(c.effect["name"], c.values, round(mean, 5),
+                                        (round(lo, 5), round(hi, 5)), significant, sig,
+                                        accepted, reason))
+    attributions.sort(key=lambda a: -a.gap_reduction)
+
+    # Greedy: the best accepted effect, then others while they still help held out.
+    accepted_names: list[str] = []
+    final = control
+    final_theta = theta_c
+    best_first = next((a for a in attributions if a.accepted), None)
+    if best_first is not None:
+        first = next(c for c in refined if c.effect["name"] == best_first.effect)
+        assert first.fit is not None
+        accepted_names.append(best_first.effect)
+        final = first.fit
+        final_theta = first.theta
+        effects_so_far = dict(first.fit.point.effects)
+        for _ in range(opts.max_effects - 1):
+            nxt = _greedy_step(eng, final, final_theta, effects_so_far, refined, accepted_names,
+                               jac, d, specs, opts)
+            if nxt is None:
+                break
+            name, fitted, theta = nxt
+            accepted_names.append(name)
+            final = fitted
+            final_theta = theta
+            effects_so_far = dict(fitted.point.effects)
+    gap_after = _summary(eng, final.test or [], te, opts)
+
+    # Ambiguity: candidates not distinguishable from the best held out, with alike changes.
+    ambiguous: list[list[str]] = []
+    if accepted_names:
+        best = accepted_names[0]
+        same = [best]
+        best_gain = gains[best]
+        for a in attributions:
+            if a.effect == best or not a.significant:
+                continue
+            diff = best_gain - gains[a.effect]
+            _, lo, hi = gap.bootstrap_mean(diff, level=opts.level, resamples=opts.resamples,
+                                           seed=opts.seed)
+            if lo <= 0.0 <= hi:
+                same.append(a.effect)
+        if len(same) > 1:
+            ambiguous.append(same)
+
+    unexplained_cells: list[Cell] = []
+    unexplained = gap_after.interval[0] > opts.unexplained_gap
+    if unexplained:
+        f_excess, f_phases = _cell_excess(eng, final.test or [], te)
+        unexplained_cells = _flag(f_excess, f_phases, eng.dt, opts)[:5]
+
+    after_by_trial = dict(zip(te, final.test or [], strict=False))
+    records = [TraceRecord(p.file, p.group, p.tau, p.x, nominal[i].x,
+                           after_by_trial[i].x if i in after_by_trial else None)
+               for i, p in enumerate(trials)]
+    return Result(
+        dataset=str(folder), trials=len(trials), left_out=left,
+        repeatability={g: {c: {"median": float(np.sqrt(np.median(p.variance[k]))),
+                               "peak": float(np.sqrt(np.max(p.variance[k])))}
+                           for k, c in enumerate(CHANNELS)}
+                       for g, p in eng.profiles.items()},
+        repeatability_source=sources, gap_before=gap_before, gap_control=gap_control,
+        gap_after=gap_after, timing_error_ms=timing, localization=localization[:8],
+        attribution=attributions, accepted=accepted_names, ambiguous=ambiguous,
+        not_testable=not_testable, confounded=confounded, parameter_drift=drift,
+        unexplained=unexplained, unexplained_cells=unexplained_cells, literature=literature,
+        runs=model.runs, wall_time=time.perf_counter() - start,
+        options=_options_dict(opts), excluded_effects=sorted(set(exclude)), traces=records)
+
+
+def _repeat_spectrum(eng: _Engine, members: Sequence[int]) -> FloatArray:
+    """How the repeats' differences (in repeatability units) spread over the bands, per
+    channel (sums to 1)."""
+    trials = eng.trials
+    if len(members) < 2:
+        return np.full((3, len(cells.BANDS_HZ)), 1.0 / len(cells.BANDS_HZ))
+    acc = np.zeros((3, len(cells.BANDS_HZ)))
+    for a, b in zip(members[:-1], members[1:], strict=True):
+        other = gap.on_grid(trials[b].tau, trials[b].x, trials[a].tau)
+        diff = (trials[a].x - other) / np.sqrt(eng.scale(a))
+        comps = cells.band_components(diff, eng.dt)
+        acc += np.einsum("bct->cb", comps ** 2)
+    total = acc.sum(axis=1, keepdims=True)
+    total[total == 0.0] = 1.0
+    result: FloatArray = acc / total
+    return result
+
+
+def _signature(eng: _Engine, change: Sequence[FloatArray], resid: Sequence[FloatArray],
+               idx: Sequence[int], traces: Sequence[SimTrace], flagged: Sequence[Cell]
+               ) -> dict[str, float]:
+    if not flagged:
+        return {"coefficient": 0.0, "correlation": 0.0, "cell_drop": 0.0}
+    dv = _cell_vectors(eng, change, idx, traces, flagged)
+    rv = _cell_vectors(eng, resid, idx, traces, flagged)
+    coef, corr = fit.projection(dv, rv)
+    before = float(rv @ rv)
+    after_v = rv - dv
+    drop = 1.0 - float(after_v @ after_v) / before if before > 0.0 else 0.0
+    return {"coefficient": round(coef, 4), "correlation": round(corr, 4),
+            "cell_drop": round(drop, 4)}
+
+
+def _refine(eng: _Engine, c: _Candidate, jac: FloatArray, m0: FloatArray, r0: FloatArray,
+            d: FloatArray, theta0: FloatArray, specs: list[fit.ParamSpec], opts: Options
+            ) -> _Candidate:
+    """Gauss-Newton on the effect's own parameters (fresh simulations) and the factors
+    (their columns at the nominal point), from the scan's best."""
+    tr = eng.train
+    e = c.effect
+    names = [p["name"] for p in e["params"]]
+    espec = [fit.ParamSpec(p["name"], float(np.clip(c.values[p["name"]], float(p["min"]),
+                                                    float(p["max"]))), 0.0, None,
+                           float(p["min"]), float(p["max"]), 1.0) for p in e["params"]]
+    values = dict(c.values)
+    theta = c.theta.copy()
+    point = eng.factor_point(theta, _overrides(e["name"], values))
+    current = eng.simulate(point, tr)
+    best = _Fit(point, current, None, fit.objective(d - eng.model_vector(current, tr), theta,
+                                                    specs))
+    for _ in range(opts.iterations):
+        steps = _param_steps(e, values)
+        probes = [eng.factor_point(theta, _overrides(e["name"], {**values, n: values[n]
+                                                                 + steps[n]}))
+                  for n in names]
+        shifted = eng.simulate_many(probes, tr)
+        mc = eng.model_vector(best.train, tr)
+        cols = [(eng.model_vector(sh, tr) - mc) / steps[n]
+                for sh, n in zip(shifted, names, strict=True)]
+        joint = np.column_stack([jac, *cols])
+        allspecs = [*specs, *[fit.ParamSpec(s.name, values[s.name], 0.0, None, s.lower,
+                                            s.upper, 1.0) for s in espec]]
+        start = np.concatenate([theta, [values[n] for n in names]])
+        new = fit.gauss_newton_step(d - mc, joint, start, allspecs)
+        new_theta = new[:len(theta)]
+        new_values = {n: float(v) for n, v in zip(names, new[len(theta):], strict=True)}
+        point = eng.factor_point(new_theta, _overrides(e["name"], new_values))
+        traces = eng.simulate(point, tr)
+        obj = fit.objective(d - eng.model_vector(traces, tr), new_theta, specs)
+        if obj >= best.objective:
+            break
+        best = _Fit(point, traces, None, obj)
+        theta, values = new_theta, new_values
+    del m0, r0, theta0
+    c.fit = best
+    c.theta = theta
+    c.values = {k: float(v) for k, v in values.items()}
+    c.objective = best.objective
+    return c
+
+
+def _greedy_step(eng: _Engine, current: _Fit, theta: FloatArray, effects: dict[str, float],
+                 refined: Sequence[_Candidate], taken: Sequence[str], jac: FloatArray,
+                 d: FloatArray, specs: list[fit.ParamSpec], opts: Options
+                 ) -> tuple[str, _Fit, FloatArray] | None:
+    """The next effect to add on top of ``current``, if one still helps held out."""
+    tr, te = eng.train, eng.test
+    options = [c for c in refined if c.effect["name"] not in taken]
+    if not options or current.test is None:
+        return None
+    points = [Point(current.point.factors, {**effects, **_overrides(c.effect["name"],
+                                                                    c.values)})
+              for c in options]
+    trains = eng.simulate_many(points, tr)
+    objs = [fit.objective(d - eng.model_vector(t, tr), theta, specs) for t in trains]
+    k = int(np.argmin(objs))
+    if objs[k] >= current.objective:
+        return None
+    tests = eng.simulate(points[k], te)
+    base = eng.trial_gaps(current.test, te).mean(axis=1)
+    new = eng.trial_gaps(tests, te).mean(axis=1)
+    mean, lo, _ = gap.bootstrap_mean(base - new, level=opts.level, resamples=opts.resamples,
+                                     seed=opts.seed)
+    rel = mean / max(float(np.mean(base)), 1e-9)
+    if lo <= 0.0 or mean < opts.min_gain or rel < opts.min_relative_gain:
+        return None
+    del jac
+    return options[k].effect["name"], _Fit(points[k], trains[k], tests, objs[k]), theta
+
+
+def _timing(eng: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]) -> dict[str, float]:
+    """Shift of the rear wheels' contact between the data and the simulation (ms): median
+    and spread over the trials."""
+    from rough_terrain_env.sim2real.events import local_lag
+
+    lags = []
+    for tr, i in zip(traces, idx, strict=True):
+        p = eng.trials[i]
+        t_rear = tr.events.get("rear_touch")
+        if t_rear is None:
+            continue
+        sel = (p.tau >= t_rear - 0.06) & (p.tau <= t_rear + 0.09)
+        if np.count_nonzero(sel) < 12:
+            continue
+        lags.append(local_lag(tr.x[2, sel], p.x[2, sel], eng.dt, max_lag=0.03))
+    if not lags:
+        return {}
+    a = np.asarray(lags) * 1e3
+    return {"median": float(np.median(a)), "iqr": float(np.subtract(*np.percentile(a, [75, 25]))),
+            "trials": len(lags)}
+
+
+def _literature(eng: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
+                ) -> dict[str, Any]:
+    """ISO/TS 18571 and Sprague-Geers of each trial against its simulation (the data as the
+    reference), gravity removed from the vertical channel, averaged over trials; with the
+    same of one repeat against another for scale (noise alone lowers the ISO rating)."""
+    out: dict[str, Any] = {}
+    for c, name in ((0, "ax"), (2, "az")):
+        iso, sg_m, sg_p = [], [], []
+        for tr, i in zip(traces, idx, strict=True):
+            p = eng.trials[i]
+            ref = p.x[c] - (9.80665 if c == 2 else 0.0)
+            cand = tr.x[c] - (9.80665 if c == 2 else 0.0)
+            r = metrics.iso18571(ref, cand, eng.dt)
+            iso.append(r.rating)
+            f = metrics.sprague_geers(ref, cand)
+            sg_m.append(f.magnitude)
+            sg_p.append(f.phase)
+        out[name] = {"iso18571_rating": float(np.mean(iso)),
+                     "sprague_geers_magnitude": float(np.mean(sg_m)),
+                     "sprague_geers_phase": float(np.mean(sg_p))}
+    return out
+
+
+def _options_dict(opts: Options) -> dict[str, Any]:
+    d = asdict(opts)
+    d["prepare"] = asdict(opts.prepare)
+    return d

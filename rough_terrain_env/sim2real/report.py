@@ -1,0 +1,186 @@
+"""The diagnosis as text and as a Markdown report with figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from rough_terrain_env.sim2real.diagnose import GapSummary, Result
+
+
+def _interval(v: float, iv: tuple[float, float]) -> str:
+    return f"{v:.3f} [{iv[0]:.3f}, {iv[1]:.3f}]"
+
+
+def verdict(result: Result) -> str:
+    """One sentence: what explains the gap, or that nothing does."""
+    if result.accepted:
+        names = " + ".join(result.accepted)
+        first = result.accepted[0]
+        amb = next((s for s in result.ambiguous if first in s), None)
+        extra = (f" (these data cannot tell it from {', '.join(x for x in amb if x != first)})"
+                 if amb else "")
+        control = _interval(result.gap_control.value, result.gap_control.interval)
+        after = _interval(result.gap_after.value, result.gap_after.interval)
+        return (f"explained by {names}{extra}: held-out gap {control} after retuning the "
+                f"factors, {after} with the effect")
+    if result.unexplained:
+        return ("unexplained: no candidate effect reduces the held-out gap beyond retuning the "
+                "factors, and the gap stays above the trials' repeatability")
+    return ("no significant gap: the simulation is as close to the trials as their "
+            "repeatability allows, after retuning the factors")
+
+
+def format_text(result: Result) -> str:
+    """A plain-text summary for the terminal."""
+    def g(x: GapSummary) -> str:
+        return _interval(x.value, x.interval)
+
+    lines = [f"dataset {result.dataset}: {result.trials} trials"
+             + (f", {len(result.left_out)} left out" if result.left_out else ""),
+             "gap (repeatability units, 0 = as close as the repeats allow):",
+             f"  nominal model, all trials    {g(result.gap_before)}",
+             f"  factors refitted, held out   {g(result.gap_control)}",
+             f"  with the diagnosis, held out {g(result.gap_after)}",
+             "where (nominal residual):"]
+    for c in result.localization[:5]:
+        lines.append(f"  {c.share:5.1%}  {c.channel} {c.phase:13s} {c.window[0]:+.3f}.."
+                     f"{c.window[1]:+.3f} s {c.band[0]:.0f}-{c.band[1]:.0f} Hz")
+    lines.append("candidates (held-out gain over the refitted factors, interval):")
+    for a in result.attribution:
+        mark = "*" if a.accepted else " "
+        lines.append(f" {mark} {a.effect:22s} {a.gap_reduction:+.3f} [{a.interval[0]:+.3f}, "
+                     f"{a.interval[1]:+.3f}]  {a.reason}")
+    if result.not_testable:
+        lines.append(f"not testable on these data: {', '.join(result.not_testable)}")
+    if result.confounded:
+        lines.append("confounded with a factor: " + ", ".join(
+            f"{c['effect']} ~ {c['with']} (R² {c['r2']})" for c in result.confounded))
+    if result.parameter_drift:
+        lines.append("factor drift (prior sigmas): " + ", ".join(
+            f"{d['factor']} {d['shift_sigma']:+.1f}" for d in result.parameter_drift))
+    lines.append(f"verdict: {verdict(result)}")
+    lines.append(f"({result.runs} simulations, {result.wall_time:.1f} s)")
+    return "\n".join(lines)
+
+
+def write(result: Result, out: str | Path, dataset: str | Path) -> Path:
+    """Writes ``report.md`` and its figures into the folder ``out`` (created)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    figs = []
+    held = [t for t in result.traces if t.after is not None]
+    show = held[:6] if held else result.traces[:6]
+    names = ("ax", "ay", "az")
+    fig, axes = plt.subplots(len(show), 2, figsize=(11, 2.2 * len(show)), squeeze=False)
+    for row, tr in zip(axes, show, strict=True):
+        for ax_, c in zip(row, (0, 2), strict=True):
+            ax_.plot(tr.tau, tr.data[c], color="k", lw=0.8, label="trial")
+            ax_.plot(tr.tau, tr.before[c], color="tab:red", lw=0.8, label="nominal")
+            if tr.after is not None:
+                ax_.plot(tr.tau, tr.after[c], color="tab:blue", lw=0.8, label="diagnosed")
+            ax_.set_title(f"{tr.file} ({tr.group}) {names[c]}", fontsize=8)
+            ax_.tick_params(labelsize=7)
+    axes[0][0].legend(fontsize=7)
+    for ax_ in axes[-1]:
+        ax_.set_xlabel("time after the front contact (s)")
+    fig.tight_layout()
+    p = folder / "trials.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    figs.append((p.name, "Held-out trials (black) against the nominal simulation (red) and the "
+                 "diagnosed model (blue)"))
+
+    fig, axes = plt.subplots(3, 1, figsize=(9, 6), sharex=True)
+    for c, ax_ in enumerate(axes):
+        for tr in result.traces:
+            ax_.plot(tr.tau, tr.data[c] - tr.before[c], color="tab:red", lw=0.4, alpha=0.4)
+            if tr.after is not None:
+                ax_.plot(tr.tau, tr.data[c] - tr.after[c], color="tab:blue", lw=0.4,
+                         alpha=0.5)
+        ax_.set_ylabel(f"{names[c]} residual (m/s²)", fontsize=8)
+    for cell in result.localization[:3]:
+        axes[names.index(cell.channel)].axvspan(cell.window[0], cell.window[1],
+                                                color="orange", alpha=0.25)
+    axes[-1].set_xlabel("time after the front contact (s)")
+    fig.tight_layout()
+    p = folder / "residuals.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    figs.append((p.name, "Residuals (trial minus simulation): nominal (red), diagnosed (blue); "
+                 "the three largest cells shaded"))
+
+    if result.attribution:
+        fig, ax_ = plt.subplots(figsize=(7, 0.4 * len(result.attribution) + 1.2))
+        ys = np.arange(len(result.attribution))[::-1]
+        for y, a in zip(ys, result.attribution, strict=True):
+            ax_.errorbar(a.gap_reduction, y, xerr=[[a.gap_reduction - a.interval[0]],
+                                                   [a.interval[1] - a.gap_reduction]],
+                         fmt="o", color="tab:green" if a.accepted else "tab:gray")
+        ax_.axvline(0.0, color="k", lw=0.6)
+        ax_.set_yticks(ys, [a.effect for a in result.attribution], fontsize=8)
+        ax_.set_xlabel("held-out gap reduction over the refitted factors")
+        fig.tight_layout()
+        p = folder / "ranking.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        figs.append((p.name, "Candidates ranked by held-out gap reduction (accepted in green)"))
+
+    md = ["# Sim-to-real diagnosis", "", f"Dataset: `{dataset}`; {result.trials} trials "
+          f"({len(result.left_out)} left out).", "", f"**Verdict:** {verdict(result)}.", "",
+          "## Gap", "", "| model | trials | gap | ax | ay | az |", "|---|---|---|---|---|---|"]
+    for label, g in (("nominal", result.gap_before), ("factors refitted (held out)",
+                                                        result.gap_control),
+                     ("diagnosed (held out)", result.gap_after)):
+        md.append(f"| {label} | {g.trials} | {_interval(g.value, g.interval)} | "
+                  + " | ".join(f"{g.per_channel[c]:.3f}" for c in names) + " |")
+    md += ["", "Gap in repeatability units: 0 means the simulation is as close to a trial as "
+           "the repeated trials' own scatter allows (docs/sim2real.md).", "",
+           "## Where", "", "| share | channel | phase | window (s) | band (Hz) |",
+           "|---|---|---|---|---|"]
+    for cell in result.localization:
+        md.append(f"| {cell.share:.1%} | {cell.channel} | {cell.phase} | "
+                  f"{cell.window[0]:+.3f} to {cell.window[1]:+.3f} | "
+                  f"{cell.band[0]:.0f}-{cell.band[1]:.0f} |")
+    md += ["", "## Which", "", "| effect | fitted parameters | held-out gain | interval | "
+           "signature coefficient | cell drop | verdict |", "|---|---|---|---|---|---|---|"]
+    for a in result.attribution:
+        params = ", ".join(f"{k} = {v:.4g}" for k, v in a.params.items())
+        md.append(f"| {a.effect} | {params} | {a.gap_reduction:+.3f} | [{a.interval[0]:+.3f}, "
+                  f"{a.interval[1]:+.3f}] | {a.signature['coefficient']:.2f} | "
+                  f"{a.signature['cell_drop']:.2f} | {a.reason} |")
+    md += ["", f"Not testable on these data: {', '.join(result.not_testable) or 'none'}.",
+           "Confounded with a factor: " + (", ".join(f"{c['effect']} with {c['with']} (R² "
+                                                    f"{c['r2']})" for c in result.confounded)
+                                           or "none") + ".",
+           "Ambiguous: " + ("; ".join(" / ".join(s) for s in result.ambiguous) or "none") + ".",
+           "Factor drift in the control refit: " + (", ".join(
+               f"{d['factor']} {d['nominal']:.4g} -> {d['fitted']:.4g} "
+               f"({d['shift_sigma']:+.1f} sigma)" for d in result.parameter_drift) or "none")
+           + ".", ""]
+    if result.unexplained_cells:
+        md += ["Unexplained cells after the diagnosis:", ""]
+        md += [f"- {c.channel}, {c.phase}, {c.window[0]:+.3f} to {c.window[1]:+.3f} s, "
+               f"{c.band[0]:.0f}-{c.band[1]:.0f} Hz: {c.share:.1%}" for c in
+               result.unexplained_cells]
+        md.append("")
+    md += ["## For comparison with the literature", "",
+           "| channel | ISO/TS 18571 rating | Sprague-Geers M | Sprague-Geers P |",
+           "|---|---|---|---|"]
+    for ch, v in result.literature.items():
+        md.append(f"| {ch} | {v['iso18571_rating']:.3f} | {v['sprague_geers_magnitude']:+.3f}"
+                  f" | {v['sprague_geers_phase']:.3f} |")
+    md += ["", "## Figures", ""]
+    md += [f"![{cap}]({name})\n\n{cap}.\n" for name, cap in figs]
+    if result.left_out:
+        md += ["## Left out", ""] + [f"- `{x.file}`: {x.reason}" for x in result.left_out]
+    (folder / "report.md").write_text("\n".join(md) + "\n")
+    return folder / "report.md"
