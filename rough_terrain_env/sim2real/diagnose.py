@@ -262,6 +262,18 @@ class _Engine:
         return np.concatenate([(tr.x / np.sqrt(self.scale(i))).ravel()
                                for tr, i in zip(traces, idx, strict=True)])
 
+    def rows(self, idx: Sequence[int], subset: Sequence[int]) -> NDArray[np.intp]:
+        """Positions, in a vector stacked over ``idx``, of the trials in ``subset``."""
+        out = []
+        start = 0
+        chosen = set(subset)
+        for i in idx:
+            n = self.trials[i].x.size
+            if i in chosen:
+                out.append(np.arange(start, start + n, dtype=np.intp))
+            start += n
+        return np.concatenate(out)
+
     def data_vector(self, idx: Sequence[int]) -> FloatArray:
         return np.concatenate([(self.trials[i].x / np.sqrt(self.scale(i))).ravel()
                                for i in idx])
@@ -399,6 +411,11 @@ def _cell_vectors(engine: _Engine, residuals: Sequence[FloatArray], idx: Sequenc
 
 
 # --- effect scans ----------------------------------------------------------------------------
+
+#: Fitting trials per set on which every effect is first scanned (the refinement and the
+#: held-out test use all of them).
+SCREEN_PER_SET = 2
+
 
 def _scan_points(effect: dict[str, Any]) -> list[dict[str, float]]:
     """Where an effect is first evaluated: magnitudes 0.3, 1 and 3 times its default (all its
@@ -574,28 +591,33 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
              for f, v, s in zip(eng.factors, theta_c, eng.sigma, strict=True)
              if abs((v - f.nominal) / s) >= 1.0]
 
-    # Effects: scan, linear fit of the factors at each scan point, then refine the best.
+    # Effects: scan on a screening subset of the fitting half (two trials per set), with a
+    # linear fit of the factors at each scan point; then refine the best on the whole half.
+    screen = sorted(i for members in eng.sets.values()
+                    for i in [j for j in members if j in set(tr)][:SCREEN_PER_SET])
+    rows = eng.rows(tr, screen)
+    js, r0s, m0s = jac[rows], r0[rows], m0[rows]
     scan_specs = [(e, pt) for e in registry for pt in _scan_points(e)]
     scanned = eng.simulate_many([Point(effects=_overrides(e["name"], pt))
-                                 for e, pt in scan_specs], tr)
+                                 for e, pt in scan_specs], screen)
     candidates: dict[str, _Candidate] = {}
     for (e, pt), traces in zip(scan_specs, scanned, strict=True):
-        delta = eng.model_vector(traces, tr) - m0
+        delta = eng.model_vector(traces, screen) - m0s
         energy = float(delta @ delta) / delta.size
-        theta = fit.gauss_newton_step(r0 - delta, jac, theta0, specs)
-        obj = fit.objective(r0 - delta - jac @ (theta - theta0), theta, specs)
+        theta = fit.gauss_newton_step(r0s - delta, js, theta0, specs)
+        obj = fit.objective(r0s - delta - js @ (theta - theta0), theta, specs)
         values = dict(pt)
         signed = [p for p in e["params"] if float(p["min"]) < 0.0]
         if signed:
             # Linear in a small signed offset: the best multiple of the default direction.
-            both = np.column_stack([jac, delta])
+            both = np.column_stack([js, delta])
             sp = [*specs, fit.ParamSpec("m", 0.0, 0.0, None, -20.0, 20.0, 1.0)]
-            sol = fit.gauss_newton_step(r0, both, np.append(theta0, 0.0), sp)
+            sol = fit.gauss_newton_step(r0s, both, np.append(theta0, 0.0), sp)
             m = float(sol[-1])
             values = {p["name"]: float(np.clip(m * float(p["default"]), float(p["min"]),
                                                float(p["max"]))) for p in e["params"]}
             theta = sol[:-1]
-            obj = fit.objective(r0 - both @ (sol - np.append(theta0, 0.0)), theta, specs)
+            obj = fit.objective(r0s - both @ (sol - np.append(theta0, 0.0)), theta, specs)
         prev = candidates.get(e["name"])
         largest = max(energy, prev.largest_change if prev else 0.0)
         column = delta if (prev is None or pt == _scan_points(e)[len(_scan_points(e)) // 2]
@@ -612,10 +634,10 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
     for n, c in candidates.items():
         if n in not_testable:
             continue
-        r2 = fit.explained_fraction(c.default_column, jac)
+        r2 = fit.explained_fraction(c.default_column, js)
         if r2 >= opts.confounded_r2:
-            coef, *_ = np.linalg.lstsq(jac, c.default_column, rcond=None)
-            weight = np.abs(coef) * np.linalg.norm(jac, axis=0)
+            coef, *_ = np.linalg.lstsq(js, c.default_column, rcond=None)
+            weight = np.abs(coef) * np.linalg.norm(js, axis=0)
             confounded.append({"effect": n, "with": eng.factors[int(np.argmax(weight))].name,
                                "r2": round(r2, 4)})
     blocked = set(not_testable) | {c["effect"] for c in confounded}
@@ -687,6 +709,14 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
             final_theta = theta
             effects_so_far = dict(fitted.point.effects)
     gap_after = _summary(eng, final.test or [], te, opts)
+    # In the final model or not: a candidate that passes alone but is not needed once the
+    # accepted ones are in says so.
+    attributions = [
+        a if a.effect in accepted_names or not a.accepted else
+        Attribution(a.effect, a.params, a.gap_reduction, a.interval, a.significant,
+                    a.signature, False, "passes alone, but adds nothing held out to "
+                    + " + ".join(accepted_names))
+        for a in attributions]
 
     # Ambiguity: candidates not distinguishable from the best held out, with alike changes.
     ambiguous: list[list[str]] = []
