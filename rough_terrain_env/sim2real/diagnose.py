@@ -461,8 +461,6 @@ class _Candidate:
     values: dict[str, float]
     theta: FloatArray
     objective: float
-    largest_change: float
-    default_column: FloatArray
     fit: _Fit | None = None
 
 
@@ -601,14 +599,14 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
     scanned = eng.simulate_many([Point(effects=_overrides(e["name"], pt))
                                  for e, pt in scan_specs], screen)
     candidates: dict[str, _Candidate] = {}
+    strongest: dict[str, tuple[float, FloatArray]] = {}
     for (e, pt), traces in zip(scan_specs, scanned, strict=True):
         delta = eng.model_vector(traces, screen) - m0s
         energy = float(delta @ delta) / delta.size
         theta = fit.gauss_newton_step(r0s - delta, js, theta0, specs)
         obj = fit.objective(r0s - delta - js @ (theta - theta0), theta, specs)
         values = dict(pt)
-        signed = [p for p in e["params"] if float(p["min"]) < 0.0]
-        if signed:
+        if any(float(p["min"]) < 0.0 for p in e["params"]):
             # Linear in a small signed offset: the best multiple of the default direction.
             both = np.column_stack([js, delta])
             sp = [*specs, fit.ParamSpec("m", 0.0, 0.0, None, -20.0, 20.0, 1.0)]
@@ -618,25 +616,23 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
                                                float(p["max"]))) for p in e["params"]}
             theta = sol[:-1]
             obj = fit.objective(r0s - both @ (sol - np.append(theta0, 0.0)), theta, specs)
-        prev = candidates.get(e["name"])
-        largest = max(energy, prev.largest_change if prev else 0.0)
-        column = delta if (prev is None or pt == _scan_points(e)[len(_scan_points(e)) // 2]
-                           ) else prev.default_column
-        if prev is None or obj < prev.objective:
-            candidates[e["name"]] = _Candidate(e, values, theta, obj, largest, column)
-        else:
-            prev.largest_change = largest
-            prev.default_column = column
+        name = e["name"]
+        if name not in strongest or energy > strongest[name][0]:
+            strongest[name] = (energy, delta)
+        if name not in candidates or obj < candidates[name].objective:
+            candidates[name] = _Candidate(e, values, theta, obj)
 
-    not_testable = sorted(n for n, c in candidates.items()
-                          if c.largest_change < opts.testable_energy)
+    # Testable: the strongest scanned change stands out of the repeatability; confounded: the
+    # factors' own columns reproduce it (retuning them absorbs the effect).
+    not_testable = sorted(n for n, (energy, _) in strongest.items()
+                          if energy < opts.testable_energy)
     confounded = []
-    for n, c in candidates.items():
+    for n, (_, delta) in strongest.items():
         if n in not_testable:
             continue
-        r2 = fit.explained_fraction(c.default_column, js)
+        r2 = fit.explained_fraction(delta, js)
         if r2 >= opts.confounded_r2:
-            coef, *_ = np.linalg.lstsq(js, c.default_column, rcond=None)
+            coef, *_ = np.linalg.lstsq(js, delta, rcond=None)
             weight = np.abs(coef) * np.linalg.norm(js, axis=0)
             confounded.append({"effect": n, "with": eng.factors[int(np.argmax(weight))].name,
                                "r2": round(r2, 4)})
