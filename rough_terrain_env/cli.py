@@ -18,7 +18,9 @@ from rough_terrain_env import __version__, _core
 from rough_terrain_env.commands import (
     bench,
     controllers,
+    diagnose,
     field_check,
+    field_twin,
     predict,
     reproduce,
     sobol,
@@ -28,7 +30,8 @@ from rough_terrain_env.commands import (
 
 #: Modules providing subcommands, each with ``register(subparsers) -> None`` that sets
 #: ``func`` on its parser to a callable taking the parsed namespace and returning an exit code.
-COMMANDS = (validate, bench, reproduce, sobol, uncertainty, predict, controllers, field_check)
+COMMANDS = (validate, bench, reproduce, sobol, uncertainty, predict, controllers, field_check,
+            field_twin, diagnose)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -21,6 +21,7 @@ from rough_terrain_env.commands._output import (
     check_folder,
     write_json,
 )
+from rough_terrain_env.sim2real.blind import CLASSES
 
 
 def example_dataset() -> Path:
@@ -39,11 +40,18 @@ def _run(args: argparse.Namespace) -> int:
             raise ValueError(f"--report: `{folder}` is not empty; reports go to a new or "
                              f"empty folder")
     outputs.check()
+    if not args.blind_check and (args.candidate is not None or args.experiment != "thesis"
+                                 or args.klass or args.no_checks):
+        raise ValueError("--candidate, --experiment, --class and --no-checks go with "
+                         "--blind-check (a dataset's library is narrowed with --exclude)")
     if args.blind_check:
         if args.dir is not None:
             raise ValueError("DIR: --blind-check draws its own cases; give no DIR")
         summary = blind.run(cases=args.cases, seed=args.seed, threads=args.threads,
-                            progress=not args.quiet)
+                            progress=not args.quiet, experiment=args.experiment,
+                            library=args.candidate,
+                            classes=tuple(args.klass or blind.CLASSES),
+                            checks=not args.no_checks)
         if args.json is not None:
             write_json(args.json, summary)
         if args.json != "-":
@@ -74,6 +82,18 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="run the built-in blind check instead of diagnosing DIR")
     p.add_argument("--cases", type=_args.int_at_least(1), default=6, metavar="N",
                    help="blind-check cases per class (default 6)")
+    p.add_argument("--experiment", default="thesis", metavar="NAME|FILE",
+                   help="blind check: the field twin's experiment for every case (default "
+                   "thesis)")
+    p.add_argument("--candidate", action="append", default=None, metavar="NAME",
+                   help="blind check: narrow the candidate library to these effects "
+                   "(repeatable; default all)")
+    p.add_argument("--class", dest="klass", action="append", default=None,
+                   choices=CLASSES,
+                   help="blind check: only these classes of cases (repeatable; default all)")
+    p.add_argument("--no-checks", action="store_true",
+                   help="blind check: skip the known-effect checks (left out, restored, held-out "
+                   "speed)")
     p.add_argument("--seed", type=_args.int_at_least(0), default=0, metavar="S")
     p.add_argument("--threads", type=_args.int_at_least(1), default=None, metavar="N")
     p.add_argument("--quiet", action="store_true", help="no progress on standard error")

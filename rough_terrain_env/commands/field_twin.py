@@ -74,8 +74,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("field-twin", help="write field data from the model plus unmodelled "
                        "effects (for checking the diagnosis)")
     p.add_argument("--experiment", default="thesis", metavar="NAME|FILE",
-                   help="thesis (bump and ramp traversals of Tables 3.3-3.4, the default) or a "
-                   "JSON file of planned trials")
+                   help="thesis (bump and ramp traversals of Tables 3.3-3.4, the default), "
+                   "bump (its bump traversals), small (four bump traversals per speed set) "
+                   "or a JSON file of planned trials")
     p.add_argument("--effect", action="append", default=[], metavar="NAME[:PARAM=VALUE,...]",
                    help="an unmodelled effect (repeatable; defaults from --list-effects)")
     p.add_argument("--fault", action="append", default=[], metavar="NAME[:KEY=VALUE,...]",

@@ -90,9 +90,19 @@ MANIFEST_FORMAT = "rough-terrain-reproduce/1"
 RAMP_SEQUENCE = "fig_3_13_ramp.png"
 
 Study = Literal["validation", "closed-form", "sobol-check", "sobol", "uncertainty",
-                "braking-gap", "predict"]
+                "braking-gap", "predict", "diagnosis"]
 STUDIES: tuple[Study, ...] = ("validation", "closed-form", "sobol-check", "sobol",
-                              "uncertainty", "braking-gap", "predict")
+                              "uncertainty", "braking-gap", "predict", "diagnosis")
+
+
+#: Prefix of the diagnosis's figures under ``figures/``.
+DIAGNOSIS_PREFIX = "diagnosis_"
+
+
+def _diagnosis_figures() -> tuple[str, ...]:
+    from rough_terrain_env.sim2real import report
+
+    return report.FIGURES
 
 
 def _sobol_figure(maneuver: str, figure: str) -> str:
@@ -132,6 +142,8 @@ def planned_outputs(study: Study) -> tuple[list[str], list[str], list[str]]:
                                 ["uncertainty_braking", "uncertainty_turning"]),
         "braking-gap": lambda: (["braking_gap.json"], [], ["braking_gap_0", "braking_gap_1"]),
         "predict": lambda: (["prediction.json"], ["prediction_bands.png"], []),
+        "diagnosis": lambda: (["diagnosis.json"], [DIAGNOSIS_PREFIX + f for f in
+                                                   _diagnosis_figures()], []),
     }
     return plan[study]()
 
@@ -538,6 +550,28 @@ def _prediction(rep: _Report, sizes: Sizes) -> None:
     rep.time("prediction", start)
 
 
+def _diagnosis(rep: _Report, sizes: Sizes) -> None:
+    """The sim-to-real diagnosis of the example field dataset the package ships."""
+    from rough_terrain_env.commands.diagnose import example_dataset
+    from rough_terrain_env.sim2real import diagnose, report
+
+    del sizes  # one size: the dataset is what it is
+    start = time.perf_counter()
+    folder = example_dataset()
+    result = diagnose.diagnose(folder, options=diagnose.Options(threads=rep.engine["threads"]))
+    rep.write_json("diagnosis.json", result.to_dict())
+    rep.add("## Sim-to-real diagnosis of the example dataset", "",
+            f"`rough-terrain diagnose` on the field dataset shipped in the package "
+            f"({result.trials} bump and ramp traversals written by the field twin with one "
+            f"unmodelled effect, its truth not shipped; docs/sim2real.md): "
+            f"{result.runs} simulations in {result.wall_time:.0f} s.", "",
+            f"**Verdict:** {report.verdict(result)}.", "", "```",
+            report.format_text(result), "```", "")
+    for name, caption in report.write_figures(result, rep.fig_dir(), DIAGNOSIS_PREFIX):
+        rep.figure(rep.fig_dir() / name, caption)
+    rep.time("diagnosis", start)
+
+
 def _prepare(out: Path, chosen: list[Study], args: argparse.Namespace) -> tuple[_Record,
                                                                                 set[str]]:
     """Checks the folder against the rules of the module's docs before any work; removes the
@@ -607,7 +641,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     steps: dict[Study, Callable[[_Report, Sizes], None]] = {
         "validation": _validation, "closed-form": lambda r, s: _closed_form_rows(r),
         "sobol-check": _sobol_check, "sobol": _sobol_maneuvers, "uncertainty": _uncertainty,
-        "braking-gap": _braking_gap, "predict": _prediction}
+        "braking-gap": _braking_gap, "predict": _prediction, "diagnosis": _diagnosis}
     for name in chosen:
         steps[name](rep, sizes)
         if not args.quiet:

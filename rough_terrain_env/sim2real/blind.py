@@ -51,13 +51,20 @@ CLASSES = ("in_library", "none", "out_of_library", "fault")
 PHYSICAL = ("drive", "chassis", "tire", "terrain")
 
 
-def draw(seed: int, klass: str) -> dict[str, Any]:
-    """The cause of case ``seed`` of class ``klass``: effects (name, params), faults, the
-    effects left out of the library, and the twin's seed."""
+#: The known effect of the built-in checks: the thesis's own drive (sections 3.2-3.6).
+KNOWN_EFFECT = "constant_throttle"
+
+
+def draw(seed: int, klass: str, library: Sequence[str] | None = None) -> dict[str, Any]:
+    """The cause of case ``seed`` of class ``klass`` (or ``known``: :data:`KNOWN_EFFECT` at its
+    default): effects (name, params), faults, the effects left out of the library, and the
+    twin's seed. Effects are drawn from ``library`` (default: the whole registry)."""
     from rough_terrain_env.sim2real import twin
 
     rng = np.random.default_rng([seed, 0xB11D])
-    registry = twin.effect_registry()
+    registry = [e for e in twin.effect_registry() if library is None or e["name"] in library]
+    if not registry:
+        raise ValueError(f"library: no known effect among {list(library or [])}")
     effects: list[dict[str, Any]] = []
     faults: list[dict[str, Any]] = []
     exclude: list[str] = []
@@ -87,20 +94,26 @@ def draw(seed: int, klass: str) -> dict[str, Any]:
         if name == "scale":
             values["channel"] = ("ax", "az")[int(rng.integers(2))]
         faults.append({"name": name, "params": values})
+    elif klass == "known":
+        e = next(e for e in twin.effect_registry() if e["name"] == KNOWN_EFFECT)
+        effects.append({"name": KNOWN_EFFECT,
+                        "params": {p["name"]: float(p["default"]) for p in e["params"]}})
     elif klass != "none":
-        raise ValueError(f"unknown class {klass!r}; expected one of {CLASSES}")
+        raise ValueError(f"unknown class {klass!r}; expected one of {(*CLASSES, 'known')}")
     return {"class": klass, "effects": effects, "faults": faults, "exclude": exclude,
             "twin_seed": int(rng.integers(0, 2**31))}
 
 
-def write_case(seed: int, klass: str, out: Path, truth: Path, library: Path) -> None:
+def write_case(seed: int, klass: str, out: Path, truth: Path, library: Path,
+               experiment: str = "thesis", candidates: Sequence[str] | None = None) -> None:
     """The separate process's job: draw the case, write the dataset, the truth, the library."""
     from rough_terrain_env.sim2real import twin
 
-    case = draw(seed, klass)
+    case = draw(seed, klass, candidates)
     effects = [twin.EffectChoice(e["name"], e["params"]) for e in case["effects"]]
     faults = [twin.FaultChoice(f["name"], f["params"]) for f in case["faults"]]
-    t = twin.make(out, seed=case["twin_seed"], effects=effects, faults=faults)
+    t = twin.make(out, seed=case["twin_seed"], experiment=experiment, effects=effects,
+                  faults=faults)
     truth.write_text(json.dumps({"case": case, "twin": t.to_dict()}, indent=1))
     library.write_text(json.dumps({"exclude": case["exclude"]}))
 
@@ -218,12 +231,81 @@ def summarise(scores: Sequence[CaseScore]) -> dict[str, Any]:
     }
 
 
+def _write(root: Path, case_seed: int, klass: str, experiment: str,
+           library: Sequence[str] | None) -> tuple[Path, Path, list[str]]:
+    """Has a separate process draw and write one case; returns its folder, its truth file and
+    the effects left out of its candidate library."""
+    out = root / f"case_{klass}_{case_seed}"
+    truth_file = root / f"truth_{klass}_{case_seed}.json"
+    lib_file = root / f"library_{klass}_{case_seed}.json"
+    cmd = [sys.executable, "-m", "rough_terrain_env.sim2real.blind", "draw", "--seed",
+           str(case_seed), "--class", klass, "--out", str(out), "--truth", str(truth_file),
+           "--library", str(lib_file), "--experiment", experiment]
+    for name in library or ():
+        cmd += ["--candidate", name]
+    subprocess.run(cmd, check=True)
+    return out, truth_file, json.loads(lib_file.read_text())["exclude"]
+
+
+def _excluded(library: Sequence[str] | None) -> list[str]:
+    """The registry's effects outside ``library`` (None: none)."""
+    from rough_terrain_env.sim2real import twin
+
+    if library is None:
+        return []
+    names = [e["name"] for e in twin.effect_registry()]
+    unknown = sorted(set(library) - set(names))
+    if unknown:
+        raise ValueError(f"library: unknown effects {unknown}")
+    return [n for n in names if n not in library]
+
+
+def known_effect_checks(root: Path, *, seed: int, opts: Any, experiment: str,
+                        library: Sequence[str] | None, progress: bool) -> dict[str, Any]:
+    """The built-in checks on data made with :data:`KNOWN_EFFECT`: left out of the library,
+    the gap must stay unexplained in ``ax`` after the contact; restored, it must be attributed;
+    fitted on each obstacle's slower sets, it must be attributed on the fastest."""
+    from dataclasses import replace
+
+    from rough_terrain_env.sim2real.diagnose import diagnose
+
+    base = _excluded(library)
+    out, _, _ = _write(root, seed * 100_003 + 99_991, "known", experiment, library)
+    runs = {"left_out": (base + [KNOWN_EFFECT], opts),
+            "restored": ([n for n in base if n != KNOWN_EFFECT], opts),
+            "held_out_speed": ([n for n in base if n != KNOWN_EFFECT],
+                               replace(opts, split="speed"))}
+    checks: dict[str, Any] = {}
+    for name, (exclude, o) in runs.items():
+        t0 = time.perf_counter()
+        r = diagnose(out, exclude=exclude, options=o)
+        if name == "left_out":
+            cells_ = r.unexplained_cells[:3]
+            passed = (not r.accepted and r.unexplained
+                      and any(c.channel == "ax" and c.window[0] >= 0.0 for c in cells_))
+        else:
+            passed = bool(r.accepted) and r.accepted[0] == KNOWN_EFFECT
+        checks[name] = {"passed": bool(passed), "accepted": list(r.accepted),
+                        "unexplained": bool(r.unexplained),
+                        "cells": [[c.channel, c.phase, list(c.window), list(c.band)]
+                                  for c in r.unexplained_cells[:3]],
+                        "gap_after": r.gap_after.value, "wall_time": time.perf_counter() - t0}
+        if progress:
+            print(f"[blind check {name}] accepted {r.accepted or '-'}, unexplained "
+                  f"{r.unexplained}: {'pass' if passed else 'FAIL'}", file=sys.stderr)
+    return checks
+
+
 def run(*, cases: int, seed: int = 0, threads: int | None = None, progress: bool = True,
-        classes: Sequence[str] = CLASSES) -> dict[str, Any]:
-    """``cases`` per class; every case drawn and written by a separate process."""
+        classes: Sequence[str] = CLASSES, experiment: str = "thesis",
+        library: Sequence[str] | None = None, checks: bool = True) -> dict[str, Any]:
+    """``cases`` per class, every case drawn and written by a separate process, diagnosed from
+    its files only with the candidate ``library`` (default: every effect) less the case's
+    left-out effect; then the known-effect checks (:func:`known_effect_checks`)."""
     from rough_terrain_env.sim2real.diagnose import Options, diagnose
 
     opts = Options(threads=threads, seed=seed)
+    base = _excluded(library)
     scores: list[CaseScore] = []
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="rt-blind-") as tmp:
@@ -231,16 +313,9 @@ def run(*, cases: int, seed: int = 0, threads: int | None = None, progress: bool
         for k in range(cases):
             for klass in classes:
                 case_seed = seed * 100_003 + k * len(CLASSES) + CLASSES.index(klass)
-                out = root / f"case_{case_seed}"
-                truth_file = root / f"truth_{case_seed}.json"
-                library = root / f"library_{case_seed}.json"
-                subprocess.run([sys.executable, "-m", "rough_terrain_env.sim2real.blind",
-                                "draw", "--seed", str(case_seed), "--class", klass,
-                                "--out", str(out), "--truth", str(truth_file),
-                                "--library", str(library)], check=True)
-                exclude = json.loads(library.read_text())["exclude"]
+                out, truth_file, exclude = _write(root, case_seed, klass, experiment, library)
                 t0 = time.perf_counter()
-                result = diagnose(out, exclude=exclude, options=opts)
+                result = diagnose(out, exclude=base + exclude, options=opts)
                 wall = time.perf_counter() - t0
                 truth = json.loads(truth_file.read_text())
                 scores.append(score_case(case_seed, klass, out, truth, result, opts, wall))
@@ -249,7 +324,13 @@ def run(*, cases: int, seed: int = 0, threads: int | None = None, progress: bool
                     print(f"[blind {len(scores)}/{cases * len(classes)}] {klass}: truth "
                           f"{s.truth or '-'}, accepted {s.accepted or '-'}, unexplained "
                           f"{s.unexplained} ({wall:.0f} s)", file=sys.stderr)
-    summary = summarise(scores)
+        summary = summarise(scores)
+        summary["experiment"] = experiment
+        summary["library"] = list(library) if library is not None else "all"
+        if checks:
+            summary["checks"] = known_effect_checks(root, seed=seed, opts=opts,
+                                                    experiment=experiment, library=library,
+                                                    progress=progress)
     summary["wall_time"] = time.perf_counter() - start
     return summary
 
@@ -269,7 +350,10 @@ def format_text(summary: dict[str, Any]) -> str:
         f"  out of library: kept unexplained {r(summary['out_of_library']['kept_unexplained'])}"
         f" (80 %), right cells {r(summary['out_of_library']['right_cells'])} (80 %)",
         f"  faults: attributed to a physical effect "
-        f"{r(summary['fault']['attributed_to_physical'])}"])
+        f"{r(summary['fault']['attributed_to_physical'])}",
+        *[f"  check {name}: {'pass' if c['passed'] else 'FAIL'} (accepted "
+          f"{', '.join(c['accepted']) or '-'}, unexplained {c['unexplained']})"
+          for name, c in summary.get("checks", {}).items()]])
 
 
 def _main(argv: Sequence[str] | None = None) -> int:
@@ -277,12 +361,16 @@ def _main(argv: Sequence[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="cmd", required=True)
     d = sub.add_parser("draw", help="draw and write one case (the separate process)")
     d.add_argument("--seed", type=int, required=True)
-    d.add_argument("--class", dest="klass", choices=CLASSES, required=True)
+    d.add_argument("--class", dest="klass", choices=(*CLASSES, "known"), required=True)
     d.add_argument("--out", type=Path, required=True)
     d.add_argument("--truth", type=Path, required=True)
     d.add_argument("--library", type=Path, required=True)
+    d.add_argument("--experiment", default="thesis")
+    d.add_argument("--candidate", action="append", default=None,
+                   help="an effect of the candidate library (repeatable; default: all)")
     args = parser.parse_args(argv)
-    write_case(args.seed, args.klass, args.out, args.truth, args.library)
+    write_case(args.seed, args.klass, args.out, args.truth, args.library, args.experiment,
+               args.candidate)
     return 0
 
 

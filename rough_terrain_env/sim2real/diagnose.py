@@ -34,6 +34,10 @@ from rough_terrain_env.sim2real.twin import effect_registry
 FloatArray = NDArray[np.float64]
 
 
+#: The ways of splitting the trials into a fitting and a held-out half (:class:`Options`).
+SPLITS = ("alternate", "speed")
+
+
 @dataclass(frozen=True)
 class Options:
     """The attribution's settings (each the diagnosis's choice, documented in the docs)."""
@@ -69,8 +73,16 @@ class Options:
     testable_energy: float = 0.05
     #: R² above which an effect's sensitivity is confounded with the factors'.
     confounded_r2: float = 0.9
+    #: How the trials are split into a fitting and a held-out half: ``alternate`` within each
+    #: speed set (manifest order), or ``speed``: fit on each obstacle's slower sets, hold out
+    #: its fastest (whether the attribution extrapolates in speed).
+    split: str = "alternate"
     seed: int = 0
     threads: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.split not in SPLITS:
+            raise ValueError(f"options.split must be one of {SPLITS}, got {self.split!r}")
 
 
 # --- results ---------------------------------------------------------------------------------
@@ -196,6 +208,31 @@ class _Fit:
     objective: float = math.inf
 
 
+def _split(trials: Sequence[Prepared], sets: dict[str, list[int]], how: str
+           ) -> tuple[list[int], list[int]]:
+    """Fitting and held-out trial indices (see :attr:`Options.split`)."""
+    train: list[int] = []
+    test: list[int] = []
+    if how == "alternate":
+        for members in sets.values():
+            for j, i in enumerate(members):
+                (train if j % 2 == 0 else test).append(i)
+    else:
+        by_obstacle: dict[str, list[tuple[float, list[int]]]] = {}
+        for members in sets.values():
+            speed = float(np.mean([trials[i].speed for i in members]))
+            by_obstacle.setdefault(trials[members[0]].obstacle, []).append((speed, members))
+        for obstacle, entries in by_obstacle.items():
+            if len(entries) < 2:
+                raise ValueError(f"options.split = 'speed' needs two speed sets or more per "
+                                 f"obstacle; {obstacle} has {len(entries)}")
+            entries.sort(key=lambda e: e[0])
+            for _, members in entries[:-1]:
+                train += members
+            test += entries[-1][1]
+    return sorted(train), sorted(test)
+
+
 class _Engine:
     def __init__(self, trials: list[Prepared], model: ForwardModel, range_si: float | None,
                  opts: Options) -> None:
@@ -206,14 +243,7 @@ class _Engine:
         self.dt = float(np.median(np.diff(trials[0].tau)))
         self.after = opts.prepare.window[1] + 0.15
         self.sets = groups(trials)
-        # Fitting and held-out halves: alternate within each set, in manifest order.
-        self.train: list[int] = []
-        self.test: list[int] = []
-        for members in self.sets.values():
-            for j, i in enumerate(members):
-                (self.train if j % 2 == 0 else self.test).append(i)
-        self.train.sort()
-        self.test.sort()
+        self.train, self.test = _split(trials, self.sets, opts.split)
         self.factors = model.factors
         self.sigma = np.array([max(opts.prior_u * f.nominal / 3.0, 1e-12) for f in self.factors])
         self.profiles: dict[str, gap.VarianceProfile] = {}
@@ -641,11 +671,17 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
                     key=lambda c: c.objective)
     refined = [_refine(eng, c, jac, m0, r0, d, theta0, specs, opts) for c in ranked[:opts.refine]]
 
-    # Held-out test of every refined candidate against the control, then acceptance.
-    test_traces = eng.simulate_many([c.fit.point for c in refined if c.fit is not None], te)
-    for c, traces in zip([c for c in refined if c.fit is not None], test_traces, strict=True):
+    # Held-out test of every refined candidate, and of its own factors without the effect
+    # (the ablation), then acceptance.
+    fitted = [c for c in refined if c.fit is not None]
+    points = [c.fit.point for c in fitted if c.fit is not None]
+    test_traces = eng.simulate_many(points + [Point(p.factors) for p in points], te)
+    ablation_gaps: dict[str, FloatArray] = {}
+    for k, c in enumerate(fitted):
         assert c.fit is not None
-        c.fit.test = traces
+        c.fit.test = test_traces[k]
+        ablation_gaps[c.effect["name"]] = eng.trial_gaps(test_traces[len(fitted) + k],
+                                                         te).mean(axis=1)
     control_resid = [(trials[i].x - t.x) / np.sqrt(eng.scale(i))
                      for t, i in zip(control.test or [], te, strict=True)]
     c_excess, c_phases = _cell_excess(eng, control.test or [], te)
@@ -659,14 +695,18 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
     for c in refined:
         assert c.fit is not None and c.fit.test is not None
         g = eng.trial_gaps(c.fit.test, te).mean(axis=1)
-        gain = control_gaps - g
+        # Against the better factor-only model: the control, or the candidate's own factors
+        # with the effect removed (so that a better factor fit is never credited to it).
+        ablation = ablation_gaps[c.effect["name"]]
+        baseline = ablation if ablation.mean() < control_gaps.mean() else control_gaps
+        gain = baseline - g
         gains[c.effect["name"]] = gain
         mean, lo, hi = gap.bootstrap_mean(gain, level=2 * adj - 1, resamples=opts.resamples,
                                           seed=opts.seed)
         change = [(t.x - ct.x) / np.sqrt(eng.scale(i))
                   for t, ct, i in zip(c.fit.test, control.test or [], te, strict=True)]
         sig = _signature(eng, change, control_resid, te, control.test or [], flagged)
-        rel = mean / max(float(np.mean(control_gaps)), 1e-9)
+        rel = mean / max(float(np.mean(baseline)), 1e-9)
         significant = lo > 0.0
         ok_sig = (opts.signature_coefficient[0] <= sig["coefficient"]
                   <= opts.signature_coefficient[1] and sig["cell_drop"] >= opts.signature_drop)
@@ -890,24 +930,33 @@ def _timing(eng: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]) -> dic
 
 def _literature(eng: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
                 ) -> dict[str, Any]:
-    """ISO/TS 18571 and Sprague-Geers of each trial against its simulation (the data as the
-    reference), gravity removed from the vertical channel, averaged over trials; with the
-    same of one repeat against another for scale (noise alone lowers the ISO rating)."""
+    """ISO/TS 18571 and Sprague-Geers of the first trial of each set against its simulation
+    (the data as the reference), gravity removed from the vertical channel, averaged over the
+    sets; with the same of the set's second trial against its first for scale (noise and
+    speed scatter alone lower the ratings). One trial per set: the ISO rating's time warping
+    on its 10 kHz grid costs about a second per record, as much as a hundred simulations."""
+    by_trial = dict(zip(idx, traces, strict=True))
+    firsts = [m for m in eng.sets.values() if m[0] in by_trial]
     out: dict[str, Any] = {}
     for c, name in ((0, "ax"), (2, "az")):
-        iso, sg_m, sg_p = [], [], []
-        for tr, i in zip(traces, idx, strict=True):
-            p = eng.trials[i]
-            ref = p.x[c] - (9.80665 if c == 2 else 0.0)
-            cand = tr.x[c] - (9.80665 if c == 2 else 0.0)
-            r = metrics.iso18571(ref, cand, eng.dt)
-            iso.append(r.rating)
-            f = metrics.sprague_geers(ref, cand)
-            sg_m.append(f.magnitude)
-            sg_p.append(f.phase)
-        out[name] = {"iso18571_rating": float(np.mean(iso)),
-                     "sprague_geers_magnitude": float(np.mean(sg_m)),
-                     "sprague_geers_phase": float(np.mean(sg_p))}
+        g = 9.80665 if c == 2 else 0.0
+        rows: dict[str, list[float]] = {k: [] for k in (
+            "iso18571_rating", "sprague_geers_magnitude", "sprague_geers_phase",
+            "repeat_iso18571_rating", "repeat_sprague_geers_magnitude",
+            "repeat_sprague_geers_phase")}
+        for members in firsts:
+            ref = eng.trials[members[0]].x[c] - g
+            pairs = [("", by_trial[members[0]].x[c] - g)]
+            if len(members) > 1:
+                pairs.append(("repeat_", eng.trials[members[1]].x[c] - g))
+            for prefix, cand in pairs:
+                r = metrics.iso18571(ref, cand, eng.dt)
+                f = metrics.sprague_geers(ref, cand)
+                rows[prefix + "iso18571_rating"].append(r.rating)
+                rows[prefix + "sprague_geers_magnitude"].append(f.magnitude)
+                rows[prefix + "sprague_geers_phase"].append(f.phase)
+        out[name] = {k: float(np.mean(v)) for k, v in rows.items() if v}
+        out[name]["sets"] = len(firsts)
     return out
 
 

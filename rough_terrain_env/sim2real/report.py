@@ -67,15 +67,18 @@ def format_text(result: Result) -> str:
     return "\n".join(lines)
 
 
-def write(result: Result, out: str | Path, dataset: str | Path) -> Path:
-    """Writes ``report.md`` and its figures into the folder ``out`` (created)."""
+#: The report's figures (``ranking`` only when there are candidates).
+FIGURES = ("trials.png", "residuals.png", "ranking.png")
+
+
+def write_figures(result: Result, folder: Path, prefix: str = "") -> list[tuple[str, str]]:
+    """Writes the figures of :data:`FIGURES` (names prefixed) into ``folder``; returns each
+    written figure's file name and caption."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    folder = Path(out)
-    folder.mkdir(parents=True, exist_ok=True)
     figs = []
     held = [t for t in result.traces if t.after is not None]
     show = held[:6] if held else result.traces[:6]
@@ -93,7 +96,7 @@ def write(result: Result, out: str | Path, dataset: str | Path) -> Path:
     for ax_ in axes[-1]:
         ax_.set_xlabel("time after the front contact (s)")
     fig.tight_layout()
-    p = folder / "trials.png"
+    p = folder / f"{prefix}trials.png"
     fig.savefig(p, dpi=110)
     plt.close(fig)
     figs.append((p.name, "Held-out trials (black) against the nominal simulation (red) and the "
@@ -112,7 +115,7 @@ def write(result: Result, out: str | Path, dataset: str | Path) -> Path:
                                                 color="orange", alpha=0.25)
     axes[-1].set_xlabel("time after the front contact (s)")
     fig.tight_layout()
-    p = folder / "residuals.png"
+    p = folder / f"{prefix}residuals.png"
     fig.savefig(p, dpi=110)
     plt.close(fig)
     figs.append((p.name, "Residuals (trial minus simulation): nominal (red), diagnosed (blue); "
@@ -129,11 +132,19 @@ def write(result: Result, out: str | Path, dataset: str | Path) -> Path:
         ax_.set_yticks(ys, [a.effect for a in result.attribution], fontsize=8)
         ax_.set_xlabel("held-out gap reduction over the refitted factors")
         fig.tight_layout()
-        p = folder / "ranking.png"
+        p = folder / f"{prefix}ranking.png"
         fig.savefig(p, dpi=110)
         plt.close(fig)
         figs.append((p.name, "Candidates ranked by held-out gap reduction (accepted in green)"))
+    return figs
 
+
+def write(result: Result, out: str | Path, dataset: str | Path) -> Path:
+    """Writes ``report.md`` and its figures into the folder ``out`` (created)."""
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    figs = write_figures(result, folder)
+    names = ("ax", "ay", "az")
     md = ["# Sim-to-real diagnosis", "", f"Dataset: `{dataset}`; {result.trials} trials "
           f"({len(result.left_out)} left out).", "", f"**Verdict:** {verdict(result)}.", "",
           "## Gap", "", "| model | trials | gap | ax | ay | az |", "|---|---|---|---|---|---|"]
@@ -173,11 +184,19 @@ def write(result: Result, out: str | Path, dataset: str | Path) -> Path:
                result.unexplained_cells]
         md.append("")
     md += ["## For comparison with the literature", "",
+           "The first trial of each set against its nominal simulation, and (in brackets) "
+           "the set's second trial against its first, the scale repeats allow.", "",
            "| channel | ISO/TS 18571 rating | Sprague-Geers M | Sprague-Geers P |",
            "|---|---|---|---|"]
+
+    def cell(v: dict[str, float], key: str, fmt: str) -> str:
+        rep = v.get("repeat_" + key)
+        return format(v[key], fmt) + ("" if rep is None else f" ({format(rep, fmt)})")
+
     for ch, v in result.literature.items():
-        md.append(f"| {ch} | {v['iso18571_rating']:.3f} | {v['sprague_geers_magnitude']:+.3f}"
-                  f" | {v['sprague_geers_phase']:.3f} |")
+        md.append(f"| {ch} | {cell(v, 'iso18571_rating', '.3f')} | "
+                  f"{cell(v, 'sprague_geers_magnitude', '+.3f')} | "
+                  f"{cell(v, 'sprague_geers_phase', '.3f')} |")
     md += ["", "## Figures", ""]
     md += [f"![{cap}]({name})\n\n{cap}.\n" for name, cap in figs]
     if result.left_out:

@@ -43,6 +43,7 @@ from rough_terrain_env.field import (
     Dataset,
     FilterSpec,
     Orientation,
+    RosSpec,
     SensorSpec,
     Trial,
     TrialSpec,
@@ -110,7 +111,23 @@ def thesis_experiment() -> list[PlannedTrial]:
     return out
 
 
-EXPERIMENTS = {"thesis": thesis_experiment}
+def bump_experiment() -> list[PlannedTrial]:
+    """The thesis's bump traversals alone (section 3.5.2, Table 3.3)."""
+    return [p for p in thesis_experiment() if p.obstacle == "bump"]
+
+
+def small_experiment() -> list[PlannedTrial]:
+    """Four bump traversals at each speed set of Table 3.3 (the first four of each): enough
+    repeats for a repeatability profile, for quick checks (the blind check's test in CI)."""
+    out: list[PlannedTrial] = []
+    for group, speeds in BUMP_TRIALS.items():
+        out += [PlannedTrial("traverse", "bump", s, f"bump-{group}") for s in speeds[:4]]
+    return out
+
+
+#: Named experiments: ``--experiment NAME``.
+EXPERIMENTS = {"thesis": thesis_experiment, "bump": bump_experiment,
+               "small": small_experiment}
 
 
 def load_experiment(name_or_file: str) -> list[PlannedTrial]:
@@ -335,6 +352,10 @@ CHANNELS = (ChannelSpec("t", "s", "none"), ChannelSpec("ax", "m/s^2", "sensor"),
             ChannelSpec("ay", "m/s^2", "sensor"), ChannelSpec("az", "m/s^2", "sensor"))
 
 
+#: The IMU topic of the twin's rosbag2 trials.
+IMU_TOPIC = "/imu/data"
+
+
 def make(out: str | Path, *, seed: int, experiment: str = "thesis",
          effects: Sequence[EffectChoice] = (), faults: Sequence[FaultChoice] = (),
          nuisances: Nuisances | None = None, storage: Literal["csv", "rosbag2"] = "csv",
@@ -380,8 +401,9 @@ def make(out: str | Path, *, seed: int, experiment: str = "thesis",
         accel = np.column_stack([res.ax, res.ay, res.az])[:n]
         t, accel = apply_faults(t, accel, faults)
         trials.append(Trial.from_arrays(spec, t, accel))
+    ros = RosSpec(imu=IMU_TOPIC, stamps="header") if storage == "rosbag2" else None
     dataset = Dataset(format=FORMAT_ID, robot={}, sensor=sensor_spec(Params.defaults()),
-                      channels=CHANNELS, trials=tuple(specs))
+                      channels=CHANNELS, trials=tuple(specs), ros=ros)
     write_dataset(out, dataset, trials,
                   bag_storage="sqlite3")  # the CSV/rosbag2 choice is the trial file names
     return Truth(seed, experiment, list(effects), list(faults), drawn, nz, truths)

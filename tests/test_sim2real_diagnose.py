@@ -1,0 +1,138 @@
+"""The diagnosis end to end on small field-twin datasets: it names the effect that made the data,
+keeps a gap it cannot explain unexplained, says which trials it left out and why, and its
+command writes the JSON the docs describe. The library is narrowed (``--exclude``) to keep the
+runs short; the full blind check is in ``docs/sim2real.md``."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from rough_terrain_env.cli import main
+from rough_terrain_env.sim2real import diagnose, twin
+
+#: The candidate library of these tests: the effect that makes the data, and two that must
+#: not take its place (a sensor effect that also moves ax, and a resonance).
+LIBRARY = ("constant_throttle", "accel_lever_arm", "mount_resonance")
+
+
+def _others(keep: tuple[str, ...] = LIBRARY) -> list[str]:
+    return [e["name"] for e in twin.effect_registry() if e["name"] not in keep]
+
+
+@pytest.fixture(scope="module")
+def throttle_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("diag") / "throttle"
+    twin.make(out, seed=5, experiment="small", effects=[twin.parse_effect("constant_throttle")])
+    return out
+
+
+def test_the_command_names_the_effect_and_writes_the_documented_json(
+        throttle_data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["diagnose", str(throttle_data), "--json", "-", "--report", str(tmp_path / "rep")]
+    for name in _others():
+        argv += ["--exclude", name]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("gap_before", "gap_after", "localization", "attribution", "ambiguous",
+                "not_testable", "parameter_drift", "unexplained"):
+        assert key in out, key
+    assert out["unexplained"] is False
+    top = out["attribution"][0]
+    assert top["effect"] == "constant_throttle" and top["significant"]
+    assert set(top) >= {"effect", "params", "gap_reduction", "interval", "significant"}
+    assert top["interval"][0] > 0.0
+    assert abs(top["params"]["blend"] - 1.0) <= 0.15
+    # the effect closes most of what retuning the factors leaves, on held-out trials
+    assert out["gap_after"]["value"] < 0.2 * out["gap_control"]["value"]
+    for cell in out["localization"]:
+        assert set(cell) >= {"channel", "phase", "window", "band", "share"}
+        assert cell["window"][0] < cell["window"][1] and cell["band"][0] < cell["band"][1]
+    shares = [c["share"] for c in out["localization"]]
+    assert shares == sorted(shares, reverse=True) and sum(shares) <= 1.0 + 1e-9
+    report = (tmp_path / "rep" / "report.md").read_text()
+    assert "constant_throttle" in report
+    figures = sorted(p.name for p in (tmp_path / "rep").glob("*.png"))
+    assert figures and all(f"]({name})" in report for name in figures)
+
+
+def test_a_left_out_cause_stays_unexplained_in_its_channel(throttle_data: Path) -> None:
+    r = diagnose.diagnose(throttle_data, exclude=_others() + ["constant_throttle"])
+    assert r.accepted == []
+    assert r.unexplained
+    assert any(c.channel == "ax" and c.window[0] >= 0.0 for c in r.unexplained_cells[:3])
+
+
+def test_data_without_an_effect_get_no_attribution(tmp_path: Path) -> None:
+    out = tmp_path / "none"
+    twin.make(out, seed=6, experiment="small")
+    r = diagnose.diagnose(out, exclude=_others())
+    assert r.accepted == []
+    assert not r.unexplained
+
+
+def test_bad_trials_are_left_out_by_name_and_too_few_is_an_error(throttle_data: Path,
+                                                                 tmp_path: Path) -> None:
+    folder = tmp_path / "damaged"
+    shutil.copytree(throttle_data, folder)
+    lines = (folder / "trial_002.csv").read_text().splitlines()
+    (folder / "trial_002.csv").write_text("\n".join(lines[:12]) + "\n")  # too short
+    rows = [",".join(r.split(",")[:3]) for r in
+            (folder / "trial_003.csv").read_text().splitlines()]
+    (folder / "trial_003.csv").write_text("\n".join(rows) + "\n")  # no az column
+    eng = diagnose.engine_for(folder, diagnose.Options())
+    left = {x.file: x.reason for x in eng.left}
+    assert set(left) == {"trial_002.csv", "trial_003.csv"}
+    assert "az" in left["trial_003.csv"]
+    assert len(eng.trials) == 10
+    for f in list(folder.glob("trial_*.csv"))[:9]:
+        f.write_text("t,ax,ay,az\n")
+    with pytest.raises(ValueError, match="usable trials"):
+        diagnose.engine_for(folder, diagnose.Options())
+
+
+def test_options_and_exclusions_are_checked(throttle_data: Path) -> None:
+    with pytest.raises(ValueError, match="--exclude: unknown effects \\['nope'\\]"):
+        diagnose.diagnose(throttle_data, exclude=["nope"])
+    with pytest.raises(ValueError, match="options.split"):
+        diagnose.Options(split="random")
+
+
+def test_blind_cases_vary_and_stay_in_their_library() -> None:
+    from rough_terrain_env.sim2real import blind
+
+    drawn = [blind.draw(s, "in_library", LIBRARY) for s in range(12)]
+    assert {d["effects"][0]["name"] for d in drawn} == set(LIBRARY)
+    assert len({d["twin_seed"] for d in drawn}) == 12
+    lever = [d["effects"][0]["params"] for d in drawn
+             if d["effects"][0]["name"] == "accel_lever_arm"]
+    assert len({tuple(p.values()) for p in lever}) == len(lever)
+    out = [blind.draw(s, "out_of_library", LIBRARY) for s in range(4)]
+    assert all(d["exclude"] == [d["effects"][0]["name"]] for d in out)
+    assert all(not d["effects"] and not d["exclude"] for d in
+               (blind.draw(s, "none") for s in range(3)))
+    faults = {blind.draw(s, "fault")["faults"][0]["name"] for s in range(12)}
+    assert faults == set(twin.FAULTS)
+    with pytest.raises(ValueError, match="unknown class"):
+        blind.draw(0, "sometimes")
+
+
+def test_blind_check_command_scores_a_case_written_by_another_process(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # One in-library case is enough here (the command's plumbing, the separate process, the
+    # scoring); docs/sim2real.md has the full run.
+    argv = ["diagnose", "--blind-check", "--cases", "1", "--experiment", "small", "--quiet",
+            "--class", "in_library", "--no-checks", "--json", "-"]
+    for name in LIBRARY:
+        argv += ["--candidate", name]
+    assert main(argv) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["cases"] == 1 and summary["library"] == list(LIBRARY)
+    (case,) = summary["details"]
+    assert case["klass"] == "in_library" and case["truth"][0] in LIBRARY
+    assert case["testable"] is not None
+    if case["testable"]:
+        assert case["top1"] is True

@@ -1,0 +1,168 @@
+"""The field twin: same seed same bytes, nuisances that vary, nothing in the dataset that says
+how it was made, both storages, and the errors of its inputs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rough_terrain_env import _core
+from rough_terrain_env.cli import main
+from rough_terrain_env.field import load_dataset
+from rough_terrain_env.params import Params
+from rough_terrain_env.sim2real import twin
+
+
+def _bytes(folder: Path) -> dict[str, bytes]:
+    return {p.relative_to(folder).as_posix(): p.read_bytes()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, twin.Truth]:
+    out = tmp_path_factory.mktemp("twin") / "ds"
+    truth = twin.make(out, seed=11, experiment="small",
+                      effects=[twin.parse_effect("constant_throttle")])
+    return out, truth
+
+
+def test_same_seed_same_bytes_and_another_seed_other_bytes(
+        small: tuple[Path, twin.Truth], tmp_path: Path) -> None:
+    out, _ = small
+    again = tmp_path / "again"
+    twin.make(again, seed=11, experiment="small",
+              effects=[twin.parse_effect("constant_throttle")], threads=1)
+    assert _bytes(again) == _bytes(out)  # whatever the thread count
+    other = tmp_path / "other"
+    twin.make(other, seed=12, experiment="small",
+              effects=[twin.parse_effect("constant_throttle")])
+    a, b = _bytes(out), _bytes(other)
+    assert a.keys() == b.keys()
+    assert all(a[k] != b[k] for k in a if k.endswith(".csv"))
+
+
+def test_nuisance_draws_vary_between_datasets_and_trials(small: tuple[Path, twin.Truth],
+                                                         tmp_path: Path) -> None:
+    _, t1 = small
+    t2 = twin.make(tmp_path / "b", seed=12, experiment="small")
+    assert set(t1.factors) == set(twin.ROBOT_FACTORS)
+    assert all(t1.factors[k] != t2.factors[k] for k in t1.factors)
+    nz = twin.Nuisances()
+    for truth in (t1, t2):
+        leads = np.array([t.logger_lead for t in truth.trials])
+        assert nz.logger_lead[0] <= leads.min() < leads.max() <= nz.logger_lead[1]
+        assert leads.std() > 0.2 * (nz.logger_lead[1] - nz.logger_lead[0]) / np.sqrt(12)
+        err = np.array([t.logged_speed - t.true_speed for t in truth.trials])
+        assert 0.3 * nz.speed_error < err.std() < 3 * nz.speed_error
+        assert len({t.noise_seed for t in truth.trials}) == len(truth.trials)
+    for a, b in zip(t1.trials, t2.trials, strict=True):
+        assert a.true_speed != b.true_speed and a.logger_lead != b.logger_lead
+
+
+def test_the_dataset_does_not_say_how_it_was_made(small: tuple[Path, twin.Truth]) -> None:
+    out, truth = small
+    text = b"".join(_bytes(out).values()).decode()
+    for word in ("constant_throttle", "unmodelled", "effect", "truth", "seed"):
+        assert word not in text
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["robot"] == {}
+    assert set(manifest) == {"format", "robot", "sensor", "channels", "trials"}
+    assert [t["file"] for t in manifest["trials"]] == [t.file for t in truth.trials]
+    logged = [t["approach_speed"] for t in manifest["trials"]]
+    assert logged == [round(t.logged_speed, 3) for t in truth.trials]
+
+
+def test_the_data_hold_the_thesis_sensor(small: tuple[Path, twin.Truth]) -> None:
+    out, _ = small
+    data = load_dataset(out)
+    assert len(data.trials) == 12
+    full_scale = float(Params.defaults()["accelerometer.range_g"]) * 9.80665
+    for trial in data.trials:
+        a = trial.accel
+        assert a.shape[1] == 3 and np.isfinite(a).all()
+        # at rest before the obstacle: gravity on z
+        assert abs(np.median(a[:20, 2]) - 9.81) < 0.3
+        # quantised: every level a whole number of converter steps from the lowest
+        levels = np.unique(a[:, 0])
+        lsb = np.diff(levels).min()
+        assert 0.005 < lsb < 0.1
+        assert np.allclose((levels - levels[0]) / lsb, np.round((levels - levels[0]) / lsb),
+                           atol=1e-6)
+        assert np.abs(a).max() <= full_scale + lsb
+
+
+def test_rosbag2_holds_the_same_samples_as_csv(tmp_path: Path) -> None:
+    csv = twin.make(tmp_path / "csv", seed=3, experiment="small")
+    bag = twin.make(tmp_path / "bag", seed=3, experiment="small", storage="rosbag2")
+    assert [t.noise_seed for t in csv.trials] == [t.noise_seed for t in bag.trials]
+    a, b = load_dataset(tmp_path / "csv"), load_dataset(tmp_path / "bag")
+    for ta, tb in zip(a.trials, b.trials, strict=True):
+        np.testing.assert_allclose(tb.t, ta.t, atol=1e-9)
+        np.testing.assert_allclose(tb.accel, ta.accel, rtol=0, atol=1e-9)
+
+
+def test_effect_and_fault_specs_are_checked() -> None:
+    with pytest.raises(ValueError, match="unknown effect 'nope'"):
+        twin.parse_effect("nope")
+    with pytest.raises(ValueError, match="blend = 7.0 outside"):
+        twin.parse_effect("constant_throttle:blend=7")
+    with pytest.raises(ValueError, match="expected PARAM=VALUE"):
+        twin.parse_effect("constant_throttle:gain=1")
+    with pytest.raises(ValueError, match="must be a number"):
+        twin.parse_effect("constant_throttle:blend=x")
+    with pytest.raises(ValueError, match="unknown fault"):
+        twin.parse_fault("gremlin")
+    assert twin.parse_fault("scale:channel=ax,factor=1.1").params == {"channel": "ax",
+                                                                       "factor": 1.1}
+
+
+def test_experiment_files_are_checked(tmp_path: Path) -> None:
+    bad = tmp_path / "exp.json"
+    bad.write_text(json.dumps({"trials": [{"maneuver": "traverse", "obstacle": "ditch",
+                                           "speed": 2.0, "group": "a"}]}))
+    with pytest.raises(ValueError, match=r"trials\[0\].*'ditch'"):
+        twin.load_experiment(str(bad))
+    bad.write_text(json.dumps({"trials": [{"maneuver": "traverse", "obstacle": "bump",
+                                           "speed": 20.0, "group": "a"}]}))
+    with pytest.raises(ValueError, match=r"speed must be a number in \[0.5, 8\]"):
+        twin.load_experiment(str(bad))
+    with pytest.raises(ValueError, match="neither a named experiment"):
+        twin.load_experiment(str(tmp_path / "missing.json"))
+    assert len(twin.load_experiment("thesis")) == 60
+    assert len(twin.load_experiment("bump")) == 30
+
+
+def test_cli_refuses_to_write_over_data_or_put_the_truth_inside(tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]
+                                                                ) -> None:
+    out = tmp_path / "ds"
+    out.mkdir()
+    (out / "mine.txt").write_text("keep")
+    assert main(["field-twin", "--seed", "1", "--out", str(out)]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert (out / "mine.txt").read_text() == "keep"
+    fresh = tmp_path / "fresh"
+    fresh.mkdir()
+    assert main(["field-twin", "--seed", "1", "--out", str(fresh), "--truth",
+                 str(fresh / "truth.json")]) == 2
+    assert "outside --out" in capsys.readouterr().err
+    assert not any(fresh.iterdir())
+    assert main(["field-twin", "--out", str(fresh)]) == 2
+    assert "--seed" in capsys.readouterr().err
+
+
+def test_list_effects_prints_the_core_registry(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["field-twin", "--list-effects", "--json", "-"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed == _core.unmodelled_effects()
+    assert len(printed["effects"]) >= 14
+    kinds = {e["kind"] for e in printed["effects"]}
+    assert kinds == {"drive", "chassis", "tire", "terrain", "sensor"}
+    for e in printed["effects"]:
+        assert e["description"]
+        for p in e["params"]:
+            assert set(p) == {"name", "unit", "default", "min", "max"}
+            assert p["min"] <= p["default"] <= p["max"]
