@@ -136,3 +136,15 @@ def test_blind_check_command_scores_a_case_written_by_another_process(
     assert case["testable"] is not None
     if case["testable"]:
         assert case["top1"] is True
+
+
+def test_a_departure_confined_to_a_cell_is_not_diluted_away(tmp_path: Path) -> None:
+    # A sensor-mount resonance shows in a few cells only; its total gap is small, but left
+    # out of the library it must be reported unexplained with a cell in its band.
+    out = tmp_path / "mount"
+    twin.make(out, seed=8, experiment="small", effects=[twin.parse_effect("mount_resonance")])
+    r = diagnose.diagnose(out, exclude=_others() + ["mount_resonance"])
+    assert r.accepted == []
+    assert r.unexplained
+    assert r.gap_after.interval[0] < 0.25 < r.gap_after.interval[1]  # the total alone: no
+    assert any(c.band[0] >= 30.0 for c in r.unexplained_cells[:3])

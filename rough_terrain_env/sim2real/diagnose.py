@@ -68,6 +68,9 @@ class Options:
     max_effects: int = 3
     #: A remaining held-out gap whose lower bound is above this is "unexplained".
     unexplained_gap: float = 0.25
+    #: ... or one cell's energy over the repeats' there, minus 1, has its lower bound above
+    #: this.
+    unexplained_cell: float = 2.0
     #: An effect whose largest scanned change is below this (mean square, repeatability
     #: units) is not testable on these data.
     testable_energy: float = 0.05
@@ -375,6 +378,38 @@ def _cell_excess(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
         total = full if total is None else total + full
     assert total is not None
     return total / len(idx), ref_phases
+
+
+def _worst_cell(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int],
+                opts: Options) -> float:
+    """The largest lower confidence bound, over the cells, of a cell's residual energy over
+    what the repeatability predicts there, minus 1 (0: as the repeats; Bonferroni over the
+    cells)."""
+    ratios = []
+    for tr, i in zip(traces, idx, strict=True):
+        p = engine.trials[i]
+        phases = _phases(p, tr)
+        r = (p.x - tr.x) / np.sqrt(engine.scale(i))
+        e = cells.cell_energies(r, p.tau, phases, engine.dt)
+        full = np.full((3, len(cells.TRAVERSE_PHASES), len(cells.BANDS_HZ)), np.nan)
+        for j, ph in enumerate(phases):
+            full[:, cells.TRAVERSE_PHASES.index(ph.name), :] = (
+                e[:, j, :] / np.maximum(_expected(engine, p, [ph])[:, 0, :], 1e-12))
+        ratios.append(full)
+    if not ratios:
+        return -math.inf
+    stack = np.array(ratios)  # trials x channels x phases x bands
+    mean = np.nanmean(stack, axis=0)
+    flat = int(np.nanargmax(mean))
+    c, j, b = np.unravel_index(flat, mean.shape)
+    values = stack[:, c, j, b]
+    values = values[np.isfinite(values)]
+    if values.size < 3:
+        return -math.inf
+    level = 1.0 - (1.0 - opts.level) / mean.size
+    _, lo, _ = gap.bootstrap_mean(values, level=2 * level - 1, resamples=opts.resamples,
+                                  seed=opts.seed)
+    return float(lo) - 1.0
 
 
 def _expected(engine: _Engine, p: Prepared, phases: Sequence[cells.Phase]) -> FloatArray:
@@ -771,8 +806,12 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
         if len(same) > 1:
             ambiguous.append(same)
 
+    # Unexplained: the held-out gap stays above the repeatability, or one cell does (a
+    # departure confined to a phase and a band is diluted in the total).
+    worst_cell = _worst_cell(eng, final.test or [], te, opts)
+    unexplained = (gap_after.interval[0] > opts.unexplained_gap
+                   or worst_cell > opts.unexplained_cell)
     unexplained_cells: list[Cell] = []
-    unexplained = gap_after.interval[0] > opts.unexplained_gap
     if unexplained:
         f_excess, f_phases = _cell_excess(eng, final.test or [], te)
         unexplained_cells = _flag(f_excess, f_phases, eng.dt, opts)[:5]
