@@ -401,8 +401,7 @@ def _worst_cell(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int],
     stack = np.array(ratios)  # trials x channels x phases x bands
     mean = np.nanmean(stack, axis=0)
     flat = int(np.nanargmax(mean))
-    c, j, b = np.unravel_index(flat, mean.shape)
-    values = stack[:, c, j, b]
+    values = stack.reshape(stack.shape[0], -1)[:, flat]
     values = values[np.isfinite(values)]
     if values.size < 3:
         return -math.inf
@@ -708,14 +707,14 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
 
     # Held-out test of every refined candidate, and of its own factors without the effect
     # (the ablation), then acceptance.
-    fitted = [c for c in refined if c.fit is not None]
-    points = [c.fit.point for c in fitted if c.fit is not None]
+    tested = [c for c in refined if c.fit is not None]
+    points = [c.fit.point for c in tested if c.fit is not None]
     test_traces = eng.simulate_many(points + [Point(p.factors) for p in points], te)
     ablation_gaps: dict[str, FloatArray] = {}
-    for k, c in enumerate(fitted):
+    for k, c in enumerate(tested):
         assert c.fit is not None
         c.fit.test = test_traces[k]
-        ablation_gaps[c.effect["name"]] = eng.trial_gaps(test_traces[len(fitted) + k],
+        ablation_gaps[c.effect["name"]] = eng.trial_gaps(test_traces[len(tested) + k],
                                                          te).mean(axis=1)
     control_resid = [(trials[i].x - t.x) / np.sqrt(eng.scale(i))
                      for t, i in zip(control.test or [], te, strict=True)]

@@ -189,14 +189,14 @@ def write(result: Result, out: str | Path, dataset: str | Path) -> Path:
            "| channel | ISO/TS 18571 rating | Sprague-Geers M | Sprague-Geers P |",
            "|---|---|---|---|"]
 
-    def cell(v: dict[str, float], key: str, fmt: str) -> str:
+    def rated(v: dict[str, float], key: str, fmt: str) -> str:
         rep = v.get("repeat_" + key)
         return format(v[key], fmt) + ("" if rep is None else f" ({format(rep, fmt)})")
 
     for ch, v in result.literature.items():
-        md.append(f"| {ch} | {cell(v, 'iso18571_rating', '.3f')} | "
-                  f"{cell(v, 'sprague_geers_magnitude', '+.3f')} | "
-                  f"{cell(v, 'sprague_geers_phase', '.3f')} |")
+        md.append(f"| {ch} | {rated(v, 'iso18571_rating', '.3f')} | "
+                  f"{rated(v, 'sprague_geers_magnitude', '+.3f')} | "
+                  f"{rated(v, 'sprague_geers_phase', '.3f')} |")
     md += ["", "## Figures", ""]
     md += [f"![{cap}]({name})\n\n{cap}.\n" for name, cap in figs]
     if result.left_out:
