@@ -79,6 +79,11 @@ def _put(
 _TERM_KEYS = _keys(REWARD_TERMS)
 _STATUS_KEY_PAIRS = _keys(_STATUS_KEYS)
 _FACTOR_KEYS = _keys(_FACTOR_NAMES)
+#: The unmodelled-effect parameters by dotted name, in the core's registry order.
+_EFFECT_NAMES: tuple[str, ...] = tuple(
+    f"unmodelled.{e['name']}.{p['name']}" for e in _core.unmodelled_effects()["effects"]
+    for p in e["params"])
+_EFFECT_KEYS = _keys(_EFFECT_NAMES)
 _SAMPLE_KEYS = _keys(SAMPLE_FIELDS)
 
 
@@ -358,6 +363,18 @@ class RoughTerrainVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], 
         _put(sample, _SAMPLE_KEYS, rows, masks)
         sample["terrain_seed"] = seeds
         sample["_terrain_seed"] = next(masks)
+        # The unmodelled-effect values: read per new episode (resets are rare next to steps).
+        effects = np.zeros((len(_EFFECT_NAMES), self.num_envs))
+        for i in np.flatnonzero(fresh):
+            drawn = self._core.sample(int(i))
+            if drawn is not None:
+                effects[:, i] = [drawn["effects"][name] for name in _EFFECT_NAMES]
+        effect_info: dict[str, Any] = {}
+        for (name, mask), row in zip(_EFFECT_KEYS, effects, strict=True):
+            effect_info[name] = row
+            effect_info[mask] = fresh.copy()
+        sample["effects"] = effect_info
+        sample["_effects"] = fresh.copy()
         return sample
 
     def sample(self, i: int) -> dict[str, Any] | None:
