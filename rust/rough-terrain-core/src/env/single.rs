@@ -165,8 +165,19 @@ pub struct Env {
     rng: ChaCha8Rng,
     noise_rng: ChaCha8Rng,
     raw: Vec<f64>,
+    /// The last observation written (zeros before the first), for a reset that diverges.
+    last_obs: Vec<f32>,
     heightfield: Option<(u64, u64, Arc<Heightfield>)>,
     ep: Option<Episode>,
+    /// The episode whose run-up diverged at the last reset (there is no `ep` then).
+    failed_start: Option<FailedStart>,
+}
+
+/// A reset whose run-up diverged: what it drew and the divergence.
+#[derive(Debug, Clone)]
+struct FailedStart {
+    sample: EpisodeSample,
+    divergence: String,
 }
 
 impl std::fmt::Debug for Env {
@@ -208,8 +219,10 @@ impl Env {
             rng: ChaCha8Rng::seed_from_u64(0),
             noise_rng: ChaCha8Rng::seed_from_u64(0),
             raw: vec![0.0; dim],
+            last_obs: vec![0.0; dim],
             heightfield: None,
             ep: None,
+            failed_start: None,
         })
     }
 
@@ -234,7 +247,10 @@ impl Env {
     }
 
     /// Starts an episode (see the module docs) and writes its first observation into `obs`
-    /// (length [`Env::obs_dim`]). A divergence while settling is an error.
+    /// (length [`Env::obs_dim`]). A divergence during the run-up is an error
+    /// (`SimError::Diverged`); the environment then has no episode, [`Env::status`] reports
+    /// the divergence, `obs` holds the last valid observation (zeros before the first), and the
+    /// next reset continues the RNG stream.
     pub fn reset(
         &mut self,
         seed: Option<u64>,
@@ -302,10 +318,25 @@ impl Env {
         };
         debug_assert_eq!(roughness, factors[NUM_FACTORS - 1]);
         self.ep = None;
-        let ep = self.start_episode(&params, sample)?;
-        self.ep = Some(ep);
-        self.observe(obs);
-        Ok(())
+        self.failed_start = None;
+        match self.start_episode(&params, sample) {
+            Ok(ep) => {
+                self.ep = Some(ep);
+                self.observe(obs);
+                Ok(())
+            }
+            Err(e @ SimError::Diverged { .. }) => {
+                // No episode: `status` reports the divergence, `obs` keeps the last valid
+                // observation, and the next reset continues the stream.
+                self.failed_start = Some(FailedStart {
+                    sample,
+                    divergence: e.to_string(),
+                });
+                obs.copy_from_slice(&self.last_obs);
+                Err(e)
+            }
+            Err(e) => Err(e),
+        }
     }
 
     fn ground(&mut self, roughness: f64, seed: u64) -> Result<Terrain> {
@@ -449,11 +480,12 @@ impl Env {
                 ))
             }
             None => {
-                return Err(SimError::invalid(
-                    "step",
-                    "before the first reset",
-                    "call reset() first",
-                ))
+                let when = if self.failed_start.is_some() {
+                    "after a reset whose run-up diverged"
+                } else {
+                    "before the first reset"
+                };
+                return Err(SimError::invalid("step", when, "call reset() first"));
             }
         };
         let a = [
@@ -636,11 +668,17 @@ impl Env {
         }
         self.layout
             .write(&self.raw, c.sensor.noise, &mut self.noise_rng, obs);
+        self.last_obs.copy_from_slice(obs);
     }
 
-    /// What the current episode drew (`None` before the first reset).
+    /// What the current episode drew, or the episode whose run-up diverged at the last reset
+    /// (`None` before the first reset).
     pub fn sample(&self) -> Option<&EpisodeSample> {
-        self.ep.as_ref().map(|e| &e.sample)
+        match (&self.ep, &self.failed_start) {
+            (Some(e), _) => Some(&e.sample),
+            (None, Some(f)) => Some(&f.sample),
+            (None, None) => None,
+        }
     }
 
     /// The reward terms of the last step (zeros right after a reset).
@@ -648,8 +686,21 @@ impl Env {
         self.ep.as_ref().map_or([0.0; NUM_TERMS], |e| e.terms)
     }
 
-    /// Running measures of the current episode.
+    /// Running measures of the current episode; after a reset whose run-up diverged, an
+    /// episode of no steps that ended `Diverged` with the divergence message.
     pub fn status(&self) -> Option<EpisodeStatus> {
+        if let (None, Some(f)) = (&self.ep, &self.failed_start) {
+            return Some(EpisodeStatus {
+                steps: 0,
+                time: 0.0,
+                distance: 0.0,
+                heading_change: 0.0,
+                path_error: f64::NAN,
+                peak_g: 0.0,
+                end: EndReason::Diverged,
+                divergence: Some(f.divergence.clone()),
+            });
+        }
         let ep = self.ep.as_ref()?;
         let path_error = ep.task.path_error(ep.steps);
         Some(EpisodeStatus {

@@ -722,3 +722,139 @@ fn vector_env_checks_its_inputs() {
     assert_eq!(&buf.obs[dim..], &before[..]);
     assert!(VectorEnv::new(EnvConfig::for_task(TaskKind::Bump), 0, None).is_err());
 }
+
+/// The vector buffers of `n` sub-environments of `dim` entries, owned.
+struct OwnedBuffers {
+    obs: Vec<f32>,
+    reward: Vec<f64>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    terms: Vec<f64>,
+    reset: Vec<bool>,
+    factors: Vec<f64>,
+    end: Vec<u8>,
+}
+
+impl OwnedBuffers {
+    fn new(n: usize, dim: usize) -> Self {
+        Self {
+            obs: vec![0.0; n * dim],
+            reward: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            terms: vec![0.0; n * NUM_TERMS],
+            reset: vec![false; n],
+            factors: vec![0.0; n * NUM_FACTORS],
+            end: vec![0; n],
+        }
+    }
+
+    fn view(&mut self) -> VectorBuffers<'_> {
+        VectorBuffers {
+            obs: &mut self.obs,
+            reward: &mut self.reward,
+            terminated: &mut self.terminated,
+            truncated: &mut self.truncated,
+            terms: &mut self.terms,
+            reset: &mut self.reset,
+            factors: &mut self.factors,
+            end: &mut self.end,
+        }
+    }
+}
+
+#[test]
+fn a_diverged_autoreset_truncates_only_its_sub_environment() {
+    // The issue's case: a tire damper 1000 times too strong. Seeded 3, both sub-environments
+    // roll over at the first step, and both autoresets diverge in the run-up.
+    let mut c = EnvConfig::for_task(TaskKind::Braking);
+    c.params
+        .set("tire.damping", serde_json::json!(2e4))
+        .unwrap();
+    let mut v = VectorEnv::new(c, 2, Some(1)).unwrap();
+    let dim = v.obs_dim();
+    let mut b = OwnedBuffers::new(2, dim);
+    v.reset(
+        &[Some(3), Some(3)],
+        &ResetOptions::default(),
+        None,
+        &mut b.view(),
+    )
+    .unwrap();
+    v.step(&[0.0; 4], &mut b.view()).unwrap();
+    assert_eq!(b.end, [EndReason::Rollover as u8; 2]);
+    let last = b.obs.clone();
+    // Was an error for the whole call (DivergenceError in Python).
+    v.step(&[0.0; 4], &mut b.view()).unwrap();
+    assert_eq!(b.end, [EndReason::Diverged as u8; 2]);
+    assert_eq!(b.truncated, [true, true]);
+    assert_eq!(b.terminated, [false, false]);
+    assert_eq!(b.reset, [false, false]);
+    assert_eq!(b.reward, [0.0, 0.0]);
+    assert!(b.terms.iter().all(|t| *t == 0.0));
+    assert_eq!(b.obs, last, "the last valid observation");
+    for i in 0..2 {
+        let s = v.env(i).status().unwrap();
+        assert_eq!(s.end, EndReason::Diverged);
+        assert!(s.divergence.unwrap().contains("diverged"));
+        assert!(v.needs_reset(i));
+    }
+    // The next call tries a fresh reset on the continued stream (not the same draws again).
+    let first = *v.env(0).sample().unwrap();
+    v.step(&[0.0; 4], &mut b.view()).unwrap();
+    assert_ne!(v.env(0).sample().unwrap().terrain_seed, first.terrain_seed);
+}
+
+#[test]
+fn a_diverged_explicit_reset_marks_its_sub_environment_for_reset() {
+    let mut v = VectorEnv::new(EnvConfig::for_task(TaskKind::Braking), 2, Some(2)).unwrap();
+    let dim = v.obs_dim();
+    let mut b = OwnedBuffers::new(2, dim);
+    v.reset(
+        &[Some(1), Some(2)],
+        &ResetOptions::default(),
+        None,
+        &mut b.view(),
+    )
+    .unwrap();
+    v.step(&[0.5, 0.0, 0.5, 0.0], &mut b.view()).unwrap();
+    let before = b.obs.clone();
+    // A tire 10^5 times too stiff diverges in the first step of the run-up.
+    let stiff = ResetOptions::from_json(r#"{"params": {"tire.stiffness": 1e8}}"#).unwrap();
+    v.reset(
+        &[Some(7), None],
+        &stiff,
+        Some(&[true, false]),
+        &mut b.view(),
+    )
+    .unwrap();
+    assert_eq!(b.end[0], EndReason::Diverged as u8);
+    assert_eq!((b.truncated[0], b.reset[0]), (true, false));
+    assert_eq!(&b.obs[..dim], &before[..dim], "the last valid observation");
+    assert_eq!(&b.obs[dim..], &before[dim..], "masked out: untouched");
+    assert!(v.needs_reset(0) && !v.needs_reset(1));
+    let s = v.env(0).status().unwrap();
+    assert_eq!((s.end, s.steps), (EndReason::Diverged, 0));
+    assert!(s.divergence.unwrap().contains("diverged"));
+    // The next step resets sub-environment 0 (default options) and steps sub-environment 1.
+    v.step(&[0.5, 0.0, 0.5, 0.0], &mut b.view()).unwrap();
+    assert_eq!(b.reset, [true, false]);
+    assert_eq!(b.end, [EndReason::Running as u8; 2]);
+    assert_eq!(v.env(0).status().unwrap().steps, 0);
+    assert_eq!(v.env(1).status().unwrap().steps, 2);
+    // Other errors still fail the call.
+    let bad = ResetOptions::from_json(r#"{"params": {"tire.stiffness": -1}}"#).unwrap();
+    let err = v
+        .reset(&[None, None], &bad, None, &mut b.view())
+        .unwrap_err();
+    assert!(err.to_string().contains("tire.stiffness"), "{err}");
+    // A single environment still raises, and reports the divergence.
+    let mut env = Env::new(EnvConfig::for_task(TaskKind::Braking)).unwrap();
+    let mut obs = vec![0f32; dim];
+    let err = env.reset(Some(7), &stiff, &mut obs).unwrap_err();
+    assert!(matches!(err, crate::SimError::Diverged { .. }));
+    assert_eq!(env.status().unwrap().end, EndReason::Diverged);
+    assert!(obs.iter().all(|o| *o == 0.0), "no valid observation yet");
+    let err = env.step([0.0, 0.0], &mut obs).unwrap_err().to_string();
+    assert!(err.contains("diverged"), "{err}");
+}

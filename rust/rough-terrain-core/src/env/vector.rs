@@ -8,6 +8,21 @@
 //! the first observation of the new episode with reward 0 and both flags false, and
 //! `reset[i] = true` with the episode's factor values in `factors`.
 //!
+//! # Divergence
+//! A divergence anywhere truncates only the sub-environment it happened in; the others step
+//! on, and the call does not fail:
+//! - in a step: `truncated[i] = true`, end reason `Diverged`, the observation of the last valid
+//!   state (as a single [`Env`]); the next call autoresets it;
+//! - in the run-up of an autoreset: `truncated[i] = true`, `reset[i] = false`, reward and terms
+//!   0, end reason `Diverged`, and the last valid observation (the ended episode's last); the
+//!   next call tries a fresh reset, continuing the sub-environment's stream;
+//! - in the run-up of an explicit [`VectorEnv::reset`]: the same, so that sub-environment
+//!   resets at the next [`VectorEnv::step`] instead of the call raising.
+//!
+//! In each case [`Env::status`] of the sub-environment (`env(i).status()`) gives end reason
+//! `Diverged` and the divergence text. Other errors (bad options, bad buffers) still fail the
+//! call, with the first failing sub-environment named.
+//!
 //! # Determinism
 //! Each sub-environment owns its configuration copy, RNG streams and simulator, and every step
 //! is sequential arithmetic inside one sub-environment: sub-environment i seeded with s gives
@@ -120,18 +135,38 @@ impl Slot<'_> {
         *self.needs_reset = false;
     }
 
+    /// A reset whose run-up diverged (see the module docs); `obs` already holds the last valid
+    /// observation.
+    fn write_failed_reset(&mut self) {
+        *self.reward = 0.0;
+        *self.terminated = false;
+        *self.truncated = true;
+        self.terms.fill(0.0);
+        *self.reset = false;
+        *self.end = EndReason::Diverged as u8;
+        *self.needs_reset = true;
+    }
+
+    fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<()> {
+        match self.env.reset(seed, options, self.obs) {
+            Ok(()) => {
+                self.write_reset();
+                Ok(())
+            }
+            Err(SimError::Diverged { .. }) => {
+                self.write_failed_reset();
+                Ok(())
+            }
+            Err(e) => Err(e),
+        }
+    }
+
     fn run(&mut self, seed: Option<Option<u64>>, options: &ResetOptions) {
         *self.error = None;
         let result = match seed {
             // Reset requested by the caller (seed or no seed).
-            Some(seed) => self
-                .env
-                .reset(seed, options, self.obs)
-                .map(|_| self.write_reset()),
-            None if *self.needs_reset => self
-                .env
-                .reset(None, &ResetOptions::default(), self.obs)
-                .map(|_| self.write_reset()),
+            Some(seed) => self.reset(seed, options),
+            None if *self.needs_reset => self.reset(None, &ResetOptions::default()),
             None => {
                 let a = [self.action[0], self.action[1]];
                 self.env.step(a, self.obs).map(|r| {
@@ -350,8 +385,8 @@ impl VectorEnv {
 
     /// Steps every sub-environment once with its row of `actions` (N x 2), autoresetting those
     /// whose previous step ended (see the module docs). All actions are checked (finite)
-    /// before any sub-environment moves. On an error in one sub-environment (for example a
-    /// divergence while settling after an autoreset) the others have still stepped and the
+    /// before any sub-environment moves. A divergence truncates only its sub-environment (module
+    /// docs); on another error in one sub-environment the others have still stepped and the
     /// first error, by index, is returned.
     pub fn step(&mut self, actions: &[f32], buf: &mut VectorBuffers<'_>) -> Result<()> {
         let n = self.envs.len();
