@@ -600,6 +600,7 @@ impl TaskSettings {
             check_range(name, r)?;
         }
         check_positive("task_settings.speed[0]", self.speed[0])?;
+        check_positive("task_settings.obstacle_range[0]", self.obstacle_range[0])?;
         check_positive("task_settings.obstacle_width[0]", self.obstacle_width[0])?;
         check_positive("task_settings.obstacle_length", self.obstacle_length)?;
         check_positive("task_settings.obstacle_height", self.obstacle_height)?;
@@ -733,7 +734,7 @@ impl ResetOptions {
         Ok(o)
     }
 
-    /// Checks the numbers (finite; speed > 0; D in (2, 3); width > 0).
+    /// Checks the numbers (finite; speed, obstacle range and width > 0; D in (2, 3)).
     pub fn validate(&self) -> Result<()> {
         if let Some(v) = self.speed {
             check_positive("options.speed", v)?;
@@ -746,7 +747,8 @@ impl ResetOptions {
             factor_index(k)?;
         }
         if let Some(v) = self.obstacle_range {
-            check_finite("options.obstacle_range", v)?;
+            // A leading edge at or behind the robot's front would count as already passed.
+            check_positive("options.obstacle_range", v)?;
         }
         if let Some(v) = self.obstacle_width {
             check_positive("options.obstacle_width", v)?;

@@ -858,3 +858,34 @@ fn a_diverged_explicit_reset_marks_its_sub_environment_for_reset() {
     let err = env.step([0.0, 0.0], &mut obs).unwrap_err().to_string();
     assert!(err.contains("diverged"), "{err}");
 }
+
+#[test]
+fn an_obstacle_at_or_behind_the_front_is_rejected() {
+    // Was accepted, and the traverse counted as an immediate success.
+    let mut env = Env::new(EnvConfig::for_task(TaskKind::Bump)).unwrap();
+    let mut obs = vec![0f32; env.obs_dim()];
+    for range in [-1.0, 0.0] {
+        let opts = ResetOptions {
+            obstacle_range: Some(range),
+            ..Default::default()
+        };
+        let err = env.reset(Some(0), &opts, &mut obs).unwrap_err().to_string();
+        assert!(err.contains("options.obstacle_range"), "{err}");
+        let json = format!(r#"{{"obstacle_range": {range}}}"#);
+        let err = ResetOptions::from_json(&json).unwrap_err().to_string();
+        assert!(err.contains("options.obstacle_range"), "{err}");
+    }
+    assert!(env.status().is_none(), "no episode started");
+    let mut c = EnvConfig::for_task(TaskKind::Ramp);
+    c.task_settings.obstacle_range = [-2.0, 3.0];
+    let err = Env::new(c).unwrap_err().to_string();
+    assert!(err.contains("task_settings.obstacle_range[0]"), "{err}");
+    // The smallest positive range is a running episode, not a success.
+    let opts = ResetOptions {
+        obstacle_range: Some(0.1),
+        ..Default::default()
+    };
+    env.reset(Some(0), &opts, &mut obs).unwrap();
+    env.step([0.0, 0.0], &mut obs).unwrap();
+    assert_eq!(env.status().unwrap().end, EndReason::Running);
+}
