@@ -49,6 +49,18 @@ def test_batch_equals_single_runs_and_keeps_failures_separate():
     assert len({r.stopping_distance for r in results[:-1]}) == 4
 
 
+def test_an_unparsable_case_fails_alone():
+    # One case that does not parse used to abort the whole batch.
+    good = [maneuvers.case("braking", {"speed": 2.0 + s}) for s in range(2)]
+    bad_field = good[0].replace('"speed"', '"sped"')
+    results = maneuvers.run_batch([good[0], bad_field, "{not json", good[1]], threads=2)
+    assert isinstance(results[1], rte.ParseError)
+    assert "cases[1]" in str(results[1]) and "sped" in str(results[1])
+    assert isinstance(results[2], rte.ParseError) and "cases[2]" in str(results[2])
+    for r, c in zip((results[0], results[3]), good, strict=True):
+        assert r.stopping_distance == maneuvers.run_batch([c], threads=1)[0].stopping_distance
+
+
 def test_bad_inputs_raise_clear_errors():
     with pytest.raises(rte.ParameterError, match="speed"):
         maneuvers.braking(-2.0)

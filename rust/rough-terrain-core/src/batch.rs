@@ -12,7 +12,7 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Result, SimError};
+use crate::error::{parse_json, Result, SimError};
 use crate::maneuvers::obstacle_terrain;
 use crate::maneuvers::{
     braking, traverse, turning, BrakingConfig, BrakingResult, ObstacleKind, TraverseConfig,
@@ -189,23 +189,84 @@ fn run_case_in(case: &Case, storage: &mut GridStorage) -> Result<CaseResult> {
 /// results in input order. A failing case (bad input, divergence) gives its own error and
 /// does not affect the others.
 pub fn run_batch(cases: &[Case], threads: Option<usize>) -> Result<Vec<Result<CaseResult>>> {
-    let run = || {
+    in_pool(threads, || {
         cases
             .par_iter()
             .map_init(GridStorage::default, |storage, case| {
                 run_case_in(case, storage)
             })
-            .collect::<Vec<_>>()
-    };
+            .collect()
+    })
+}
+
+/// Parses case `index` of a batch from JSON text; the error names `cases[index]` and the
+/// path of the field at fault.
+pub fn parse_case(index: usize, text: &str) -> Result<Case> {
+    parse_json(&format!("cases[{index}]"), text)
+}
+
+/// [`run_batch`] of cases given as JSON texts, parsed case by case so that an unparsable case
+/// gets its own error ([`parse_case`]) and the others still run.
+pub fn run_batch_json<S: AsRef<str> + Sync>(
+    texts: &[S],
+    threads: Option<usize>,
+) -> Result<Vec<Result<CaseResult>>> {
+    in_pool(threads, || {
+        texts
+            .par_iter()
+            .enumerate()
+            .map_init(GridStorage::default, |storage, (i, text)| {
+                parse_case(i, text.as_ref()).and_then(|case| run_case_in(&case, storage))
+            })
+            .collect()
+    })
+}
+
+/// Runs `work` on `threads` workers (None: rayon's global pool over all cores).
+fn in_pool<T: Send>(threads: Option<usize>, work: impl FnOnce() -> T + Send) -> Result<T> {
     match threads {
-        None => Ok(run()),
+        None => Ok(work()),
         Some(0) => Err(SimError::invalid("threads", 0, "must be >= 1")),
         Some(n) => {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
                 .build()
                 .map_err(|e| SimError::invalid("threads", n, e.to_string()))?;
-            Ok(pool.install(run))
+            Ok(pool.install(work))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_unparsable_case_fails_alone() {
+        let case = Case {
+            params: RobotParams::default(),
+            effects: Effects::default(),
+            terrain: TerrainSpec::Flat,
+            maneuver: ManeuverSpec::Braking(BrakingConfig {
+                speed: 2.0,
+                ..BrakingConfig::default()
+            }),
+        };
+        let good = serde_json::to_string(&case).unwrap();
+        let bad = good.replacen("\"speed\"", "\"sped\"", 1);
+        let texts = [good.as_str(), bad.as_str(), "{", good.as_str()];
+        let results = run_batch_json(&texts, Some(2)).unwrap();
+        let expected = run_case(&case).unwrap();
+        assert_eq!(results[0].as_ref().unwrap(), &expected);
+        assert_eq!(results[3].as_ref().unwrap(), &expected);
+        let e1 = results[1].as_ref().unwrap_err().to_string();
+        assert!(
+            e1.starts_with("cannot parse cases[1]: at `maneuver"),
+            "{e1}"
+        );
+        assert!(e1.contains("sped"), "{e1}");
+        let e2 = results[2].as_ref().unwrap_err().to_string();
+        assert!(e2.starts_with("cannot parse cases[2]"), "{e2}");
+        assert!(run_batch_json(&texts, Some(0)).is_err());
     }
 }

@@ -5,7 +5,7 @@
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rough_terrain_core::batch::{run_batch, run_case, Case, CaseResult};
+use rough_terrain_core::batch::{self, run_case, Case, CaseResult};
 use rough_terrain_core::error::parse_json;
 use rough_terrain_core::maneuvers::History;
 use rough_terrain_core::maneuvers::CHANNELS;
@@ -82,7 +82,8 @@ fn run_case_json<'py>(py: Python<'py>, case: &str) -> PyResult<Bound<'py, PyDict
 
 /// Runs many cases (JSON texts) over `threads` workers (None: all cores) with the GIL
 /// released. Returns one entry per case, in order: its result dict, or the exception its
-/// run raised (bad input or divergence), so one failure loses nothing else.
+/// parse or run raised (bad input naming `cases[i]`, or divergence), so one failure loses
+/// nothing else.
 #[pyfunction]
 #[pyo3(signature = (cases, threads=None))]
 fn run_batch_json(
@@ -90,14 +91,10 @@ fn run_batch_json(
     cases: Vec<String>,
     threads: Option<usize>,
 ) -> PyResult<Vec<Py<PyAny>>> {
-    let parsed = cases
-        .iter()
-        .map(|c| parse_case(c))
-        .collect::<PyResult<Vec<_>>>()?;
     if threads == Some(0) {
         return Err(bad_argument("threads", "must be >= 1"));
     }
-    let results = py.detach(|| run_batch(&parsed, threads)).py()?;
+    let results = py.detach(|| batch::run_batch_json(&cases, threads)).py()?;
     results
         .into_iter()
         .map(|r| match r {
