@@ -30,7 +30,7 @@ use crate::batch::TerrainSpec;
 use crate::error::{check_finite, check_positive, Result, SimError};
 use crate::maneuvers::{horizontal_velocity, ForwardStop, Integration, RunUp};
 use crate::params::RobotParams;
-use crate::terrain::Terrain;
+use crate::terrain::{Surface, Terrain};
 use crate::vehicle::{Effects, Simulator, Snapshot};
 
 /// Default steer rise time of the turn candidates, s (the turning maneuver's default,
@@ -185,6 +185,7 @@ impl PredictRequest {
             check_finite("obstacle.y", o.y)?;
             check_positive("obstacle.radius", o.radius)?;
         }
+        self.validate_snapshot_state()?;
         check_positive("horizon", self.horizon)?;
         check_positive("path_interval", self.path_interval)?;
         check_positive("stop_speed", self.stop_speed)?;
@@ -314,14 +315,15 @@ pub(crate) fn footprint_touches(
     (u - nu).hypot(v - nv) <= o.radius
 }
 
-/// Runs one candidate under one parameter sample.
+/// Runs one candidate under one parameter sample: its outcome, the steps taken, and its
+/// divergence if it diverged.
 fn run_one(
     req: &PredictRequest,
     terrain: &Arc<Terrain>,
     cand: &Candidate,
     params: &RobotParams,
     times: &[f64],
-) -> Result<(RunOutcome, u64)> {
+) -> Result<(RunOutcome, u64, Option<SimError>)> {
     let mut sim = Simulator::new(params, req.effects, Arc::clone(terrain), req.dt)?;
     sim.restore(&req.snapshot)?;
     let snap = &req.snapshot;
@@ -368,6 +370,7 @@ fn run_one(
     // robot is at rest.
     let forward_stop = matches!(cand, Candidate::Brake).then(|| ForwardStop::at(&sim));
     let mut taken = 0u64;
+    let mut divergence = None;
     let mut next = 0usize;
     for k in 0..=steps {
         while next < times.len() && k as f64 + 1e-9 >= next as f64 * stride {
@@ -387,8 +390,9 @@ fn run_one(
         }
         match sim.step() {
             Ok(o) => out.strike |= o.chassis_force > 0.0,
-            Err(SimError::Diverged { .. }) => {
+            Err(e @ SimError::Diverged { .. }) => {
                 out.diverged = true;
+                divergence = Some(e);
                 break;
             }
             Err(e) => return Err(e),
@@ -420,7 +424,7 @@ fn run_one(
         out.path_x.push(p[0]);
         out.path_y.push(p[1]);
     }
-    Ok((out, taken))
+    Ok((out, taken, divergence))
 }
 
 /// Linear-interpolation quantile of sorted data (numpy's default "linear" method).
@@ -528,11 +532,54 @@ fn band(
     }
 }
 
+impl PredictRequest {
+    /// The snapshot's orientation is a unit quaternion (a zero or garbled one would make every
+    /// run diverge and the bands a table of zeros).
+    fn validate_snapshot_state(&self) -> Result<()> {
+        let q = self.snapshot.state.quaternion();
+        let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(norm.is_finite() && (norm - 1.0).abs() <= MAX_QUATERNION_NORM_ERROR) {
+            return Err(SimError::invalid(
+                "snapshot.state quaternion",
+                format!("{q:?} (norm {norm})"),
+                "must be a unit quaternion",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The snapshot's CG is not buried: at most [`MAX_START_DEPTH`] below the surface under it.
+    fn validate_snapshot_on(&self, terrain: &Terrain) -> Result<()> {
+        let p = self.snapshot.state.position();
+        let ground = terrain.height(p[0], p[1]);
+        if !p[2].is_finite() || p[2] < ground - MAX_START_DEPTH {
+            return Err(SimError::invalid(
+                "snapshot.state position",
+                format!("[{}, {}, {}]", p[0], p[1], p[2]),
+                format!(
+                    "the CG is {:.3} m below the terrain surface (z = {ground:.3} m) under it",
+                    ground - p[2]
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A snapshot's quaternion within this of unit norm is accepted (rounded text is fine).
+const MAX_QUATERNION_NORM_ERROR: f64 = 1e-3;
+/// Largest depth of the snapshot's CG below the terrain surface under it, m: no state the robot
+/// reaches has its CG below the ground (the margin is for a tilted body over a steep slope).
+const MAX_START_DEPTH: f64 = 0.05;
+
 /// Simulates every candidate under every parameter sample over `threads` workers (None: all
-/// cores) and reduces the runs to one band per candidate.
+/// cores) and reduces the runs to one band per candidate. A prediction in which every run
+/// diverged is an error (`SimError::Diverged`, naming the first run's divergence), not bands
+/// of zeros.
 pub fn predict(req: &PredictRequest, threads: Option<usize>) -> Result<Prediction> {
     req.validate()?;
     let terrain = Arc::new(req.terrain.build()?);
+    req.validate_snapshot_on(&terrain)?;
     let times = req.path_times();
     let m = req.samples.len();
     let jobs: Vec<(usize, usize)> = (0..req.candidates.len())
@@ -552,8 +599,23 @@ pub fn predict(req: &PredictRequest, threads: Option<usize>) -> Result<Predictio
             .map_err(|e| SimError::invalid("threads", n, e.to_string()))?
             .install(run)?,
     };
-    let steps = results.iter().map(|(_, s)| s).sum();
-    let runs: Vec<RunOutcome> = results.into_iter().map(|(r, _)| r).collect();
+    let steps = results.iter().map(|(_, s, _)| s).sum();
+    if let Some((_, _, Some(first))) = results.first() {
+        if results.iter().all(|(r, _, _)| r.diverged) {
+            let SimError::Diverged { step, time, cause } = first else {
+                unreachable!("run_one keeps only divergences")
+            };
+            return Err(SimError::Diverged {
+                step: *step,
+                time: *time,
+                cause: format!(
+                    "every one of the {} runs diverged; the first: {cause}",
+                    results.len()
+                ),
+            });
+        }
+    }
+    let runs: Vec<RunOutcome> = results.into_iter().map(|(r, _, _)| r).collect();
     let p = req.snapshot.state.position();
     let start = [p[0], p[1]];
     let bands = req
@@ -860,5 +922,39 @@ mod tests {
         req.samples[0].body.mass = -2.0;
         let e = predict(&req, None).unwrap_err().to_string();
         assert!(e.contains("samples[0].body.mass"), "{e}");
+    }
+
+    /// A zero quaternion or a body 5 m underground used to give bands of zeros with every run
+    /// diverged (and `rough-terrain predict` exit status 0).
+    #[test]
+    fn bad_snapshots_and_all_diverged_predictions_are_errors() {
+        let good = request(vec![Candidate::Brake], vec![RobotParams::default()], 0.2);
+        let mut req = good.clone();
+        req.snapshot.state.0[3..7].fill(0.0);
+        let e = predict(&req, Some(1)).unwrap_err();
+        assert!(matches!(e, SimError::InvalidValue { .. }), "{e}");
+        assert!(e.to_string().contains("snapshot.state quaternion"), "{e}");
+        let mut req = good.clone();
+        req.snapshot.state.0[2] -= 5.0;
+        let e = predict(&req, Some(1)).unwrap_err().to_string();
+        assert!(e.contains("snapshot.state position"), "{e}");
+        assert!(e.contains("below the terrain surface"), "{e}");
+        // Every run diverges: a tire 10^5 times too stiff.
+        let mut stiff = RobotParams::default();
+        stiff.set("tire.stiffness", serde_json::json!(1e8)).unwrap();
+        let mut req = good.clone();
+        req.samples = vec![stiff.clone(), stiff.clone()];
+        req.candidates = vec![Candidate::Brake, Candidate::Hold];
+        let e = predict(&req, Some(1)).unwrap_err();
+        assert!(matches!(e, SimError::Diverged { .. }), "{e}");
+        assert!(
+            e.to_string().contains("every one of the 4 runs diverged"),
+            "{e}"
+        );
+        // One run that does not diverge keeps the prediction, with its divergence fraction.
+        req.samples[1] = RobotParams::default();
+        let p = predict(&req, Some(1)).unwrap();
+        assert!(p.bands.iter().all(|b| b.p_diverged == 0.5));
+        predict(&good, Some(1)).unwrap();
     }
 }

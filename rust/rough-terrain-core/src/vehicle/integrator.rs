@@ -61,7 +61,9 @@ use crate::error::{Result, SimError};
 use crate::terrain::Surface;
 use crate::vehicle::dynamics::{derivatives, Inputs, Outputs};
 use crate::vehicle::model::VehicleModel;
-use crate::vehicle::state::{State, OMEGA, POS, QUAT, SPIN_RATE, SUSP, TIRE, VEL};
+use crate::vehicle::state::{
+    State, OMEGA, POS, QUAT, SPIN_RATE, STEER, SUSP, SUSP_RATE, TIRE, VEL,
+};
 use crate::vehicle::wheel::{chassis_may_touch, ContactPass, ContactScratch, ContactUpdate};
 
 /// Explicit fixed-step scheme.
@@ -237,8 +239,14 @@ const MAX_SUSPENSION: f64 = 0.25;
 /// The transient slips settle at |κ′| <= 1 and |tan α′| <= tan 80° (5.7); far beyond is runaway.
 const MAX_TIRE_SLIP: f64 = 50.0;
 const MAX_POSITION: f64 = 1.0e5;
+const MAX_SUSPENSION_RATE: f64 = 100.0;
+/// Every step renormalises the quaternion; the margin admits a restored state written with
+/// rounded components, and nothing corrupt.
+const MAX_QUATERNION_NORM_ERROR: f64 = 1e-3;
 
-/// Checks a state after a step; the error names the step, time and cause.
+/// Checks a state after a step or before a restore: every entry finite, a unit quaternion, and
+/// speeds, rates and excursions within the model's range; the error names the step, time and
+/// cause.
 pub fn check_state(x: &State, step: u64, time: f64) -> Result<()> {
     let fail = |cause: String| Err(SimError::Diverged { step, time, cause });
     if let Some(k) = x.0.iter().position(|v| !v.is_finite()) {
@@ -284,6 +292,23 @@ pub fn check_state(x: &State, step: u64, time: f64) -> Result<()> {
         if x.0[POS + k].abs() > MAX_POSITION {
             return fail(format!("position component {k} is {:.3e} m", x.0[POS + k]));
         }
+    }
+    let q = &x.0[QUAT..QUAT + 4];
+    let q_norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if (q_norm - 1.0).abs() > MAX_QUATERNION_NORM_ERROR {
+        return fail(format!("orientation quaternion norm {q_norm:.6e} is not 1"));
+    }
+    for i in 0..4 {
+        let r = x.0[SUSP_RATE + i];
+        if r.abs() > MAX_SUSPENSION_RATE {
+            return fail(format!(
+                "suspension {i} rate {r:.3e} m/s exceeds {MAX_SUSPENSION_RATE} m/s"
+            ));
+        }
+    }
+    let steer = x.0[STEER];
+    if steer.abs() > std::f64::consts::PI {
+        return fail(format!("steering angle {steer:.3e} rad exceeds pi"));
     }
     Ok(())
 }

@@ -312,3 +312,58 @@ fn fit_plane(pts: &[[f64; 3]; WHEELS]) -> (f64, f64, f64) {
     let sol = ata.lu().solve(&atb).unwrap_or_else(Vector3::zeros);
     (sol[0], sol[1], sol[2])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::terrain::Terrain;
+    use crate::vehicle::state::{QUAT, STEER, SUSP_RATE};
+
+    /// Restore took a quaternion component of -1e308 or a suspension rate of -1e308 (the fuzz
+    /// target's inputs), and the next step panicked in a clamp with NaN bounds.
+    #[test]
+    fn restore_rejects_corrupt_states() {
+        let p = RobotParams::default();
+        let new = || Simulator::new(&p, Effects::default(), Arc::new(Terrain::flat()), 2e-3);
+        let mut sim = new().unwrap();
+        sim.place(0.0, 0.0, 0.0, 3.0).unwrap();
+        sim.set_drive(DriveCommand::SpeedControl { v_des: 3.0 })
+            .unwrap();
+        for _ in 0..150 {
+            sim.step().unwrap();
+        }
+        let running = sim.snapshot();
+        let mut cases = Vec::new();
+        for (k, v, what) in [
+            (QUAT, -1e308, "quaternion"),
+            (QUAT, 0.0, "quaternion"),
+            (QUAT + 1, 0.5, "quaternion"),
+            (SUSP_RATE + 1, -1e308, "suspension 1 rate"),
+            (STEER, 1e9, "steering angle"),
+        ] {
+            let mut s = running.clone();
+            s.state.0[k] = v;
+            cases.push((s, what));
+        }
+        let mut zero = running.clone();
+        zero.state.0[QUAT..QUAT + 4].fill(0.0);
+        cases.push((zero, "quaternion"));
+        for (snap, what) in cases {
+            let mut sim = new().unwrap();
+            let before = sim.snapshot();
+            let err = sim.restore(&snap).unwrap_err();
+            assert!(matches!(err, SimError::Diverged { .. }), "{err}");
+            assert!(err.to_string().contains(what), "{what}: {err}");
+            assert_eq!(sim.snapshot(), before, "a failed restore changes nothing");
+        }
+        // A quaternion written with rounded components still restores and steps.
+        let mut rounded = running.clone();
+        for v in &mut rounded.state.0[QUAT..QUAT + 4] {
+            *v = (*v * 1e4).round() / 1e4;
+        }
+        let mut sim = new().unwrap();
+        sim.restore(&rounded).unwrap();
+        sim.step().unwrap();
+        assert!(sim.state().0.iter().all(|v| v.is_finite()));
+    }
+}
