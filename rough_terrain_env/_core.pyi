@@ -223,6 +223,9 @@ class Env:
     def terrain_heights(
         self, x: NDArray[np.float64], y: NDArray[np.float64]
     ) -> NDArray[np.float64] | None: ...
+    def get_state(self) -> str: ...
+    @staticmethod
+    def from_state(state: str) -> Env: ...
 
 class VectorEnv:
     """N environments stepped in one call with the GIL released (core ``env::VectorEnv``)."""

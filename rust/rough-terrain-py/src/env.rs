@@ -9,7 +9,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rough_terrain_core::env::{EndReason, NUM_TERMS, REWARD_TERMS};
 use rough_terrain_core::env::{
-    Env, EnvConfig, EpisodeStatus, RenderState, ResetOptions, TaskKind, VectorBuffers, VectorEnv,
+    Env, EnvConfig, EnvState, EpisodeStatus, RenderState, ResetOptions, TaskKind, VectorBuffers,
+    VectorEnv,
 };
 use rough_terrain_core::randomization::{self, FactorTarget, NUM_FACTORS};
 use rough_terrain_core::terrain::Surface;
@@ -259,6 +260,21 @@ impl PyEnv {
         y: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
         terrain_heights(py, &self.inner, x, y)
+    }
+
+    /// The complete state as JSON text (core `Env::state`): `Env.from_state` of it continues
+    /// with the same bits.
+    fn get_state(&self) -> String {
+        self.inner.state().to_json()
+    }
+
+    /// An environment in the state `get_state` returned (the episode is replayed, with the GIL
+    /// released).
+    #[staticmethod]
+    fn from_state(py: Python<'_>, state: &str) -> PyResult<Self> {
+        let state = EnvState::from_json(state).py()?;
+        let inner = py.detach(|| Env::from_state(&state)).py()?;
+        Ok(Self { inner })
     }
 }
 

@@ -30,7 +30,7 @@ pub use config::{
 };
 pub use observation::ObservationLayout;
 pub use outcome::{EndReason, NUM_TERMS, REWARD_TERMS};
-pub use single::{Env, EpisodeSample, EpisodeStatus, RenderState, StepResult};
+pub use single::{Env, EnvState, EpisodeSample, EpisodeStatus, RenderState, StepResult};
 pub use tasks::TaskInfo;
 pub use vector::{VectorBuffers, VectorEnv};
 

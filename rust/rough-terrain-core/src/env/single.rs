@@ -30,7 +30,7 @@ use std::sync::Arc;
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::config::{DriveMapping, EnvConfig, GroundKind, ResetOptions, TurnDirection};
 use super::footprint::Footprint;
@@ -171,6 +171,71 @@ pub struct Env {
     ep: Option<Episode>,
     /// The episode whose run-up diverged at the last reset (there is no `ep` then).
     failed_start: Option<FailedStart>,
+    /// How the current episode (or failed start) came about, for [`Env::state`].
+    log: Option<EpisodeLog>,
+}
+
+/// The position of a ChaCha stream: seed, stream and word position (as two halves, high first,
+/// since JSON numbers stop at 64 bits).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+struct RngPosition {
+    seed: [u8; 32],
+    stream: u64,
+    word_pos: [u64; 2],
+}
+
+impl RngPosition {
+    fn of(rng: &ChaCha8Rng) -> Self {
+        let w = rng.get_word_pos();
+        Self {
+            seed: rng.get_seed(),
+            stream: rng.get_stream(),
+            word_pos: [(w >> 64) as u64, w as u64],
+        }
+    }
+
+    fn build(&self) -> ChaCha8Rng {
+        let mut rng = ChaCha8Rng::from_seed(self.seed);
+        rng.set_stream(self.stream);
+        rng.set_word_pos(((self.word_pos[0] as u128) << 64) | self.word_pos[1] as u128);
+        rng
+    }
+}
+
+/// The current episode as the reset that started it and the steps taken since: replaying them
+/// rebuilds the simulator, sensor chain, task state, counters and noise stream bit for bit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct EpisodeLog {
+    /// The episode stream just before the reset's draws (after its seeding).
+    rng: RngPosition,
+    options: ResetOptions,
+    /// The last observation before the reset (what a diverged run-up writes).
+    obs_before: Vec<f32>,
+    actions: Vec<[f32; 2]>,
+}
+
+/// A complete, serialisable state of an [`Env`] ([`Env::state`], [`Env::from_state`]): the
+/// configuration, the episode stream's position, and the current episode as its reset and
+/// actions. The terrain and the nominal turn are rebuilt from their seeds, not stored.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvState {
+    config: EnvConfig,
+    rng: RngPosition,
+    last_obs: Vec<f32>,
+    episode: Option<EpisodeLog>,
+}
+
+impl EnvState {
+    /// JSON text of the state.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("an env state serialises")
+    }
+
+    /// Parses [`EnvState::to_json`]'s text.
+    pub fn from_json(text: &str) -> Result<Self> {
+        crate::error::parse_json("env state", text)
+    }
 }
 
 /// A reset whose run-up diverged: what it drew and the divergence.
@@ -223,6 +288,7 @@ impl Env {
             heightfield: None,
             ep: None,
             failed_start: None,
+            log: None,
         })
     }
 
@@ -262,6 +328,7 @@ impl Env {
         if let Some(s) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(s);
         }
+        let rng_at_reset = RngPosition::of(&self.rng);
         let c = self.config.clone();
         let ts = &c.task_settings;
         let mut factors = self
@@ -319,13 +386,23 @@ impl Env {
         debug_assert_eq!(roughness, factors[NUM_FACTORS - 1]);
         self.ep = None;
         self.failed_start = None;
+        let max_steps = (c.time_limit / self.control_dt).ceil() as usize + 1;
+        let log = EpisodeLog {
+            rng: rng_at_reset,
+            options: options.clone(),
+            obs_before: self.last_obs.clone(),
+            actions: Vec::with_capacity(max_steps),
+        };
+        self.log = None;
         match self.start_episode(&params, sample) {
             Ok(ep) => {
                 self.ep = Some(ep);
+                self.log = Some(log);
                 self.observe(obs);
                 Ok(())
             }
             Err(e @ SimError::Diverged { .. }) => {
+                self.log = Some(log);
                 // No episode: `status` reports the divergence, `obs` keeps the last valid
                 // observation, and the next reset continues the stream.
                 self.failed_start = Some(FailedStart {
@@ -598,12 +675,64 @@ impl Env {
         ep.end = end;
         let reward = terms.iter().sum();
         self.observe(obs);
+        if let Some(log) = self.log.as_mut() {
+            log.actions.push(action);
+        }
         Ok(StepResult {
             reward,
             terminated: end.is_termination(),
             truncated: end.is_truncation(),
             end,
         })
+    }
+
+    /// The environment's complete state: restored by [`Env::from_state`], it continues with the
+    /// same bits as this one.
+    pub fn state(&self) -> EnvState {
+        EnvState {
+            config: (*self.config).clone(),
+            rng: RngPosition::of(&self.rng),
+            last_obs: self.last_obs.clone(),
+            episode: self.log.clone(),
+        }
+    }
+
+    /// An environment in `state` ([`Env::state`]): built from the configuration, its current
+    /// episode replayed from the logged reset and actions (the physics is deterministic), then
+    /// the episode stream put where it was.
+    pub fn from_state(state: &EnvState) -> Result<Self> {
+        let mut env = Self::new(state.config.clone())?;
+        let dim = env.obs_dim();
+        for (field, len) in [
+            ("env state last_obs", state.last_obs.len()),
+            (
+                "env state episode.obs_before",
+                state.episode.as_ref().map_or(dim, |l| l.obs_before.len()),
+            ),
+        ] {
+            if len != dim {
+                return Err(SimError::invalid(
+                    field,
+                    format!("length {len}"),
+                    format!("must have obs_dim = {dim} entries"),
+                ));
+            }
+        }
+        if let Some(log) = &state.episode {
+            env.rng = log.rng.build();
+            env.last_obs.copy_from_slice(&log.obs_before);
+            let mut obs = vec![0f32; dim];
+            match env.reset(None, &log.options, &mut obs) {
+                Ok(()) | Err(SimError::Diverged { .. }) => {}
+                Err(e) => return Err(e),
+            }
+            for a in &log.actions {
+                env.step(*a, &mut obs)?;
+            }
+        }
+        env.rng = state.rng.build();
+        env.last_obs.copy_from_slice(&state.last_obs);
+        Ok(env)
     }
 
     /// Assembles the observation of the current state into `obs`.

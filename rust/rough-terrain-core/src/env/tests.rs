@@ -889,3 +889,61 @@ fn an_obstacle_at_or_behind_the_front_is_rejected() {
     env.step([0.0, 0.0], &mut obs).unwrap();
     assert_eq!(env.status().unwrap().end, EndReason::Running);
 }
+
+/// Runs `env` for `steps` control steps of seeded random actions, resetting (unseeded) when an
+/// episode ends; returns every observation, reward and end reason, bit for bit.
+fn run_bits(env: &mut Env, steps: usize, actions: &mut ChaCha8Rng) -> Vec<u64> {
+    let mut obs = vec![0f32; env.obs_dim()];
+    let mut bits = Vec::new();
+    for _ in 0..steps {
+        let running = env.status().is_some_and(|s| s.end == EndReason::Running);
+        if !running {
+            match env.reset(None, &ResetOptions::default(), &mut obs) {
+                Ok(()) | Err(crate::SimError::Diverged { .. }) => {}
+                Err(e) => panic!("{e}"),
+            }
+        } else {
+            let mut draw = || (2.0 * crate::numerics::unit_uniform(actions) - 1.0) as f32;
+            let a = [draw(), draw()];
+            let r = env.step(a, &mut obs).unwrap();
+            bits.push(r.reward.to_bits());
+            bits.push(r.end as u64);
+        }
+        bits.extend(obs.iter().map(|o| o.to_bits() as u64));
+    }
+    bits
+}
+
+#[test]
+fn a_restored_env_continues_with_the_same_bits() {
+    for task in [TaskKind::Braking, TaskKind::Turning, TaskKind::Bump] {
+        let mut c = EnvConfig::for_task(task);
+        c.sensor.noise = true;
+        c.time_limit = 0.6;
+        let mut original = Env::new(c).unwrap();
+        // Before the first reset, right after it, mid-episode, and across later unseeded
+        // resets: save, restore, and run both on.
+        let mut obs = vec![0f32; original.obs_dim()];
+        let mut actions = ChaCha8Rng::seed_from_u64(9);
+        for (k, steps) in [0usize, 0, 7, 40].into_iter().enumerate() {
+            if k == 1 {
+                original
+                    .reset(Some(5), &ResetOptions::default(), &mut obs)
+                    .unwrap();
+            }
+            run_bits(&mut original, steps, &mut actions);
+            let text = original.state().to_json();
+            let state = EnvState::from_json(&text).unwrap();
+            assert_eq!(state, original.state());
+            let mut restored = Env::from_state(&state).unwrap();
+            assert_eq!(restored.state(), original.state(), "{task:?} at {k}");
+            let mut a3 = actions.clone();
+            let continued = run_bits(&mut restored, 60, &mut a3);
+            // The uninterrupted original against a restored copy.
+            let mut a5 = actions.clone();
+            let uninterrupted = run_bits(&mut original, 60, &mut a5);
+            assert_eq!(uninterrupted, continued, "{task:?} at {k}");
+            actions = a5;
+        }
+    }
+}
