@@ -213,6 +213,19 @@ class RoughTerrainEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         frame: NDArray[np.uint8] = self._renderer.frame(state, self._trail)
         return frame
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickled state: the core env as its state text (``Env.get_state``), no renderer."""
+        state = self.__dict__.copy()
+        state["_core"] = self._core.get_state()
+        state["_renderer"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restores :meth:`__getstate__`'s state; the core env continues with the same bits."""
+        state = dict(state)
+        state["_core"] = _core.Env.from_state(state["_core"])
+        self.__dict__.update(state)
+
     def close(self) -> None:
         """Releases the renderer's figure."""
         if self._renderer is not None:
