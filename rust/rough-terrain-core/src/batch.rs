@@ -7,6 +7,7 @@
 //! the batch size. A worker builds each case's fractal terrain in the arrays of its previous
 //! case's ([`GridStorage`]): the same heights, without fresh memory for every case.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use rayon::prelude::*;
@@ -206,20 +207,27 @@ pub fn parse_case(index: usize, text: &str) -> Result<Case> {
 }
 
 /// [`run_batch`] of cases given as JSON texts, parsed case by case so that an unparsable case
-/// gets its own error ([`parse_case`]) and the others still run.
+/// gets its own error ([`parse_case`]) and the others still run. `cancel` is checked before
+/// each case: once it is set, the cases not yet started are not run and the call returns
+/// `None` as soon as the running ones end.
 pub fn run_batch_json<S: AsRef<str> + Sync>(
     texts: &[S],
     threads: Option<usize>,
-) -> Result<Vec<Result<CaseResult>>> {
-    in_pool(threads, || {
+    cancel: &AtomicBool,
+) -> Result<Option<Vec<Result<CaseResult>>>> {
+    let results: Vec<Option<Result<CaseResult>>> = in_pool(threads, || {
         texts
             .par_iter()
             .enumerate()
             .map_init(GridStorage::default, |storage, (i, text)| {
-                parse_case(i, text.as_ref()).and_then(|case| run_case_in(&case, storage))
+                if cancel.load(Ordering::Relaxed) {
+                    return None;
+                }
+                Some(parse_case(i, text.as_ref()).and_then(|case| run_case_in(&case, storage)))
             })
             .collect()
-    })
+    })?;
+    Ok(results.into_iter().collect())
 }
 
 /// Runs `work` on `threads` workers (None: rayon's global pool over all cores).
@@ -255,7 +263,8 @@ mod tests {
         let good = serde_json::to_string(&case).unwrap();
         let bad = good.replacen("\"speed\"", "\"sped\"", 1);
         let texts = [good.as_str(), bad.as_str(), "{", good.as_str()];
-        let results = run_batch_json(&texts, Some(2)).unwrap();
+        let go = AtomicBool::new(false);
+        let results = run_batch_json(&texts, Some(2), &go).unwrap().unwrap();
         let expected = run_case(&case).unwrap();
         assert_eq!(results[0].as_ref().unwrap(), &expected);
         assert_eq!(results[3].as_ref().unwrap(), &expected);
@@ -267,6 +276,9 @@ mod tests {
         assert!(e1.contains("sped"), "{e1}");
         let e2 = results[2].as_ref().unwrap_err().to_string();
         assert!(e2.starts_with("cannot parse cases[2]"), "{e2}");
-        assert!(run_batch_json(&texts, Some(0)).is_err());
+        assert!(run_batch_json(&texts, Some(0), &go).is_err());
+        // A set flag runs nothing.
+        let stop = AtomicBool::new(true);
+        assert_eq!(run_batch_json(&texts, Some(1), &stop).unwrap(), None);
     }
 }

@@ -18,6 +18,7 @@
 //! Every run is a pure function of its inputs and runs are reduced in input order, so the
 //! result is bit-identical whatever the thread count.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use nalgebra::Vector3;
@@ -577,6 +578,17 @@ const MAX_START_DEPTH: f64 = 0.05;
 /// diverged is an error (`SimError::Diverged`, naming the first run's divergence), not bands
 /// of zeros.
 pub fn predict(req: &PredictRequest, threads: Option<usize>) -> Result<Prediction> {
+    let never = AtomicBool::new(false);
+    Ok(predict_cancellable(req, threads, &never)?.expect("never cancelled"))
+}
+
+/// [`predict`] that checks `cancel` before each run: once it is set, the runs not yet started
+/// are not run and the call returns `Ok(None)` as soon as the running ones end.
+pub fn predict_cancellable(
+    req: &PredictRequest,
+    threads: Option<usize>,
+    cancel: &AtomicBool,
+) -> Result<Option<Prediction>> {
     req.validate()?;
     let terrain = Arc::new(req.terrain.build()?);
     req.validate_snapshot_on(&terrain)?;
@@ -587,8 +599,13 @@ pub fn predict(req: &PredictRequest, threads: Option<usize>) -> Result<Predictio
         .collect();
     let run = || {
         jobs.par_iter()
-            .map(|&(k, s)| run_one(req, &terrain, &req.candidates[k], &req.samples[s], &times))
-            .collect::<Result<Vec<_>>>()
+            .map(|&(k, s)| {
+                if cancel.load(Ordering::Relaxed) {
+                    return Ok(None);
+                }
+                run_one(req, &terrain, &req.candidates[k], &req.samples[s], &times).map(Some)
+            })
+            .collect::<Result<Option<Vec<_>>>>()
     };
     let results = match threads {
         None => run()?,
@@ -598,6 +615,9 @@ pub fn predict(req: &PredictRequest, threads: Option<usize>) -> Result<Predictio
             .build()
             .map_err(|e| SimError::invalid("threads", n, e.to_string()))?
             .install(run)?,
+    };
+    let Some(results) = results else {
+        return Ok(None);
     };
     let steps = results.iter().map(|(_, s, _)| s).sum();
     if let Some((_, _, Some(first))) = results.first() {
@@ -632,12 +652,12 @@ pub fn predict(req: &PredictRequest, threads: Option<usize>) -> Result<Predictio
             )
         })
         .collect();
-    Ok(Prediction {
+    Ok(Some(Prediction {
         path_t: times,
         bands,
         runs: if req.keep_runs { runs } else { Vec::new() },
         steps,
-    })
+    }))
 }
 
 /// A snapshot of a robot placed at (x, y) with heading `yaw` and driven for `time` seconds under

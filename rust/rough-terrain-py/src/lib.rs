@@ -5,6 +5,7 @@
 use pyo3::prelude::*;
 
 mod analysis;
+mod cancel;
 mod env;
 mod errors;
 mod maneuvers;

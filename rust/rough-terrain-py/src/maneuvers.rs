@@ -10,6 +10,7 @@ use rough_terrain_core::error::parse_json;
 use rough_terrain_core::maneuvers::History;
 use rough_terrain_core::maneuvers::CHANNELS;
 
+use crate::cancel::cancellable;
 use crate::errors::{bad_argument, to_py, IntoPyResult};
 
 fn parse_case(text: &str) -> PyResult<Case> {
@@ -81,7 +82,7 @@ fn run_case_json<'py>(py: Python<'py>, case: &str) -> PyResult<Bound<'py, PyDict
 }
 
 /// Runs many cases (JSON texts) over `threads` workers (None: all cores) with the GIL
-/// released. Returns one entry per case, in order: its result dict, or the exception its
+/// released; Ctrl-C stops it between cases (KeyboardInterrupt). Returns one entry per case, in order: its result dict, or the exception its
 /// parse or run raised (bad input naming `cases[i]`, or divergence), so one failure loses
 /// nothing else.
 #[pyfunction]
@@ -94,7 +95,9 @@ fn run_batch_json(
     if threads == Some(0) {
         return Err(bad_argument("threads", "must be >= 1"));
     }
-    let results = py.detach(|| batch::run_batch_json(&cases, threads)).py()?;
+    let results = cancellable(py, |cancel| batch::run_batch_json(&cases, threads, cancel))?
+        .py()?
+        .expect("cancelled only by a signal, which returned above");
     results
         .into_iter()
         .map(|r| match r {

@@ -4,14 +4,15 @@
 use pyo3::prelude::*;
 use rough_terrain_core::batch::TerrainSpec;
 use rough_terrain_core::error::parse_json;
-use rough_terrain_core::outcome_bands::{predict, run_up_snapshot, PredictRequest};
+use rough_terrain_core::outcome_bands::{predict_cancellable, run_up_snapshot, PredictRequest};
 use rough_terrain_core::vehicle::Effects;
 use rough_terrain_core::RobotParams;
 
+use crate::cancel::cancellable;
 use crate::errors::{bad_argument, IntoPyResult};
 
 /// Runs a prediction request (JSON) over `threads` workers (None: all cores) with the GIL
-/// released; returns the prediction as JSON.
+/// released; returns the prediction as JSON. Ctrl-C stops it between runs (KeyboardInterrupt).
 #[pyfunction]
 #[pyo3(signature = (request, threads=None))]
 fn predict_json(py: Python<'_>, request: &str, threads: Option<usize>) -> PyResult<String> {
@@ -19,7 +20,9 @@ fn predict_json(py: Python<'_>, request: &str, threads: Option<usize>) -> PyResu
     if threads == Some(0) {
         return Err(bad_argument("threads", "must be >= 1"));
     }
-    let pred = py.detach(|| predict(&req, threads)).py()?;
+    let pred = cancellable(py, |cancel| predict_cancellable(&req, threads, cancel))?
+        .py()?
+        .expect("cancelled only by a signal, which returned above");
     Ok(serde_json::to_string(&pred).expect("serialises"))
 }
 
