@@ -230,6 +230,9 @@ class Env:
     def terrain_heights(
         self, x: NDArray[np.float64], y: NDArray[np.float64]
     ) -> NDArray[np.float64] | None: ...
+    def get_state(self) -> str: ...
+    @staticmethod
+    def from_state(state: str) -> Env: ...
 
 @final
 class VectorEnv:

@@ -24,7 +24,7 @@ use rough_terrain_core::batch::{Case, ManeuverSpec, TerrainSpec};
 use rough_terrain_core::env::{EnvConfig, ResetOptions, TaskKind};
 use rough_terrain_core::error::parse_json;
 use rough_terrain_core::maneuvers::{BrakingConfig, TurningConfig};
-use rough_terrain_core::predict::{run_up_snapshot, Candidate, PredictRequest};
+use rough_terrain_core::outcome_bands::{run_up_snapshot, Candidate, PredictRequest};
 use rough_terrain_core::terrain::Terrain;
 use rough_terrain_core::tire::{load_tir, parse_tir, to_tir_string, Pac2002};
 use rough_terrain_core::vehicle::{Effects, Simulator, Snapshot};
@@ -645,7 +645,6 @@ fn fuzz_prediction_request() {
 /// fix belongs in `vehicle/` (bound or normalise every state entry in `check_state`, and detect
 /// NaN before the actuators clamp); un-ignore this test with it.
 #[test]
-#[ignore = "known bug in Simulator::restore / check_state (vehicle/), reported to the lead"]
 fn restore_rejects_states_the_step_cannot_take() {
     let p = RobotParams::default();
     let at_rest = Simulator::new(&p, Effects::default(), Arc::new(Terrain::flat()), 2e-3)

@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use proptest::prelude::*;
-use rough_terrain_core::actuators::drivetrain::DriveCommand;
+use rough_terrain_core::actuators::DriveCommand;
 use rough_terrain_core::params::RobotParams;
 use rough_terrain_core::terrain::{midpoint_displacement, Terrain};
 use rough_terrain_core::tire::{parse_tir, to_tir_string, MagicFormula, Pac2002, SlipInput};

@@ -5,11 +5,12 @@
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rough_terrain_core::batch::{run_batch, run_case, Case, CaseResult};
+use rough_terrain_core::batch::{self, run_case, Case, CaseResult};
 use rough_terrain_core::error::parse_json;
 use rough_terrain_core::maneuvers::History;
 use rough_terrain_core::maneuvers::CHANNELS;
 
+use crate::cancel::cancellable;
 use crate::errors::{bad_argument, to_py, IntoPyResult};
 
 fn parse_case(text: &str) -> PyResult<Case> {
@@ -114,8 +115,9 @@ fn run_case_json<'py>(py: Python<'py>, case: &str) -> PyResult<Bound<'py, PyDict
 }
 
 /// Runs many cases (JSON texts) over `threads` workers (None: all cores) with the GIL
-/// released. Returns one entry per case, in order: its result dict, or the exception its
-/// run raised (bad input or divergence), so one failure loses nothing else.
+/// released; Ctrl-C stops it between cases (KeyboardInterrupt). Returns one entry per case, in order: its result dict, or the exception its
+/// parse or run raised (bad input naming `cases[i]`, or divergence), so one failure loses
+/// nothing else.
 #[pyfunction]
 #[pyo3(signature = (cases, threads=None))]
 fn run_batch_json(
@@ -123,14 +125,12 @@ fn run_batch_json(
     cases: Vec<String>,
     threads: Option<usize>,
 ) -> PyResult<Vec<Py<PyAny>>> {
-    let parsed = cases
-        .iter()
-        .map(|c| parse_case(c))
-        .collect::<PyResult<Vec<_>>>()?;
     if threads == Some(0) {
         return Err(bad_argument("threads", "must be >= 1"));
     }
-    let results = py.detach(|| run_batch(&parsed, threads)).py()?;
+    let results = cancellable(py, |cancel| batch::run_batch_json(&cases, threads, cancel))?
+        .py()?
+        .expect("cancelled only by a signal, which returned above");
     results
         .into_iter()
         .map(|r| match r {

@@ -34,7 +34,7 @@ use std::sync::Arc;
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::config::{DriveMapping, EnvConfig, GroundKind, ResetOptions, TurnDirection};
 use super::footprint::Footprint;
@@ -176,8 +176,84 @@ pub struct Env {
     rng: ChaCha8Rng,
     noise_rng: ChaCha8Rng,
     raw: Vec<f64>,
+    /// The last observation written (zeros before the first), for a reset that diverges.
+    last_obs: Vec<f32>,
     heightfield: Option<(u64, u64, Arc<Heightfield>)>,
     ep: Option<Episode>,
+    /// The episode whose run-up diverged at the last reset (there is no `ep` then).
+    failed_start: Option<FailedStart>,
+    /// How the current episode (or failed start) came about, for [`Env::state`].
+    log: Option<EpisodeLog>,
+}
+
+/// The position of a ChaCha stream: seed, stream and word position (as two halves, high first,
+/// since JSON numbers stop at 64 bits).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+struct RngPosition {
+    seed: [u8; 32],
+    stream: u64,
+    word_pos: [u64; 2],
+}
+
+impl RngPosition {
+    fn of(rng: &ChaCha8Rng) -> Self {
+        let w = rng.get_word_pos();
+        Self {
+            seed: rng.get_seed(),
+            stream: rng.get_stream(),
+            word_pos: [(w >> 64) as u64, w as u64],
+        }
+    }
+
+    fn build(&self) -> ChaCha8Rng {
+        let mut rng = ChaCha8Rng::from_seed(self.seed);
+        rng.set_stream(self.stream);
+        rng.set_word_pos(((self.word_pos[0] as u128) << 64) | self.word_pos[1] as u128);
+        rng
+    }
+}
+
+/// The current episode as the reset that started it and the steps taken since: replaying them
+/// rebuilds the simulator, sensor chain, task state, counters and noise stream bit for bit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct EpisodeLog {
+    /// The episode stream just before the reset's draws (after its seeding).
+    rng: RngPosition,
+    options: ResetOptions,
+    /// The last observation before the reset (what a diverged run-up writes).
+    obs_before: Vec<f32>,
+    actions: Vec<[f32; 2]>,
+}
+
+/// A complete, serialisable state of an [`Env`] ([`Env::state`], [`Env::from_state`]): the
+/// configuration, the episode stream's position, and the current episode as its reset and
+/// actions. The terrain and the nominal turn are rebuilt from their seeds, not stored.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvState {
+    config: EnvConfig,
+    rng: RngPosition,
+    last_obs: Vec<f32>,
+    episode: Option<EpisodeLog>,
+}
+
+impl EnvState {
+    /// JSON text of the state.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("an env state serialises")
+    }
+
+    /// Parses [`EnvState::to_json`]'s text.
+    pub fn from_json(text: &str) -> Result<Self> {
+        crate::error::parse_json("env state", text)
+    }
+}
+
+/// A reset whose run-up diverged: what it drew and the divergence.
+#[derive(Debug, Clone)]
+struct FailedStart {
+    sample: EpisodeSample,
+    divergence: String,
 }
 
 impl std::fmt::Debug for Env {
@@ -221,8 +297,11 @@ impl Env {
             rng: ChaCha8Rng::seed_from_u64(0),
             noise_rng: ChaCha8Rng::seed_from_u64(0),
             raw: vec![0.0; dim],
+            last_obs: vec![0.0; dim],
             heightfield: None,
             ep: None,
+            failed_start: None,
+            log: None,
         })
     }
 
@@ -247,7 +326,10 @@ impl Env {
     }
 
     /// Starts an episode (see the module docs) and writes its first observation into `obs`
-    /// (length [`Env::obs_dim`]). A divergence while settling is an error.
+    /// (length [`Env::obs_dim`]). A divergence during the run-up is an error
+    /// (`SimError::Diverged`); the environment then has no episode, [`Env::status`] reports
+    /// the divergence, `obs` holds the last valid observation (zeros before the first), and the
+    /// next reset continues the RNG stream.
     pub fn reset(
         &mut self,
         seed: Option<u64>,
@@ -259,6 +341,7 @@ impl Env {
         if let Some(s) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(s);
         }
+        let rng_at_reset = RngPosition::of(&self.rng);
         let c = self.config.clone();
         let ts = &c.task_settings;
         let mut factors = self
@@ -322,10 +405,35 @@ impl Env {
         };
         debug_assert_eq!(roughness, factors[NUM_FACTORS - 1]);
         self.ep = None;
-        let ep = self.start_episode(&params, sample)?;
-        self.ep = Some(ep);
-        self.observe(obs);
-        Ok(())
+        self.failed_start = None;
+        let max_steps = (c.time_limit / self.control_dt).ceil() as usize + 1;
+        let log = EpisodeLog {
+            rng: rng_at_reset,
+            options: options.clone(),
+            obs_before: self.last_obs.clone(),
+            actions: Vec::with_capacity(max_steps),
+        };
+        self.log = None;
+        match self.start_episode(&params, sample) {
+            Ok(ep) => {
+                self.ep = Some(ep);
+                self.log = Some(log);
+                self.observe(obs);
+                Ok(())
+            }
+            Err(e @ SimError::Diverged { .. }) => {
+                self.log = Some(log);
+                // No episode: `status` reports the divergence, `obs` keeps the last valid
+                // observation, and the next reset continues the stream.
+                self.failed_start = Some(FailedStart {
+                    sample,
+                    divergence: e.to_string(),
+                });
+                obs.copy_from_slice(&self.last_obs);
+                Err(e)
+            }
+            Err(e) => Err(e),
+        }
     }
 
     fn ground(&mut self, roughness: f64, seed: u64) -> Result<Terrain> {
@@ -465,11 +573,12 @@ impl Env {
                 ))
             }
             None => {
-                return Err(SimError::invalid(
-                    "step",
-                    "before the first reset",
-                    "call reset() first",
-                ))
+                let when = if self.failed_start.is_some() {
+                    "after a reset whose run-up diverged"
+                } else {
+                    "before the first reset"
+                };
+                return Err(SimError::invalid("step", when, "call reset() first"));
             }
         };
         let a = [
@@ -582,12 +691,64 @@ impl Env {
         ep.end = end;
         let reward = terms.iter().sum();
         self.observe(obs);
+        if let Some(log) = self.log.as_mut() {
+            log.actions.push(action);
+        }
         Ok(StepResult {
             reward,
             terminated: end.is_termination(),
             truncated: end.is_truncation(),
             end,
         })
+    }
+
+    /// The environment's complete state: restored by [`Env::from_state`], it continues with the
+    /// same bits as this one.
+    pub fn state(&self) -> EnvState {
+        EnvState {
+            config: (*self.config).clone(),
+            rng: RngPosition::of(&self.rng),
+            last_obs: self.last_obs.clone(),
+            episode: self.log.clone(),
+        }
+    }
+
+    /// An environment in `state` ([`Env::state`]): built from the configuration, its current
+    /// episode replayed from the logged reset and actions (the physics is deterministic), then
+    /// the episode stream put where it was.
+    pub fn from_state(state: &EnvState) -> Result<Self> {
+        let mut env = Self::new(state.config.clone())?;
+        let dim = env.obs_dim();
+        for (field, len) in [
+            ("env state last_obs", state.last_obs.len()),
+            (
+                "env state episode.obs_before",
+                state.episode.as_ref().map_or(dim, |l| l.obs_before.len()),
+            ),
+        ] {
+            if len != dim {
+                return Err(SimError::invalid(
+                    field,
+                    format!("length {len}"),
+                    format!("must have obs_dim = {dim} entries"),
+                ));
+            }
+        }
+        if let Some(log) = &state.episode {
+            env.rng = log.rng.build();
+            env.last_obs.copy_from_slice(&log.obs_before);
+            let mut obs = vec![0f32; dim];
+            match env.reset(None, &log.options, &mut obs) {
+                Ok(()) | Err(SimError::Diverged { .. }) => {}
+                Err(e) => return Err(e),
+            }
+            for a in &log.actions {
+                env.step(*a, &mut obs)?;
+            }
+        }
+        env.rng = state.rng.build();
+        env.last_obs.copy_from_slice(&state.last_obs);
+        Ok(env)
     }
 
     /// Assembles the observation of the current state into `obs`.
@@ -652,11 +813,17 @@ impl Env {
         }
         self.layout
             .write(&self.raw, c.sensor.noise, &mut self.noise_rng, obs);
+        self.last_obs.copy_from_slice(obs);
     }
 
-    /// What the current episode drew (`None` before the first reset).
+    /// What the current episode drew, or the episode whose run-up diverged at the last reset
+    /// (`None` before the first reset).
     pub fn sample(&self) -> Option<&EpisodeSample> {
-        self.ep.as_ref().map(|e| &e.sample)
+        match (&self.ep, &self.failed_start) {
+            (Some(e), _) => Some(&e.sample),
+            (None, Some(f)) => Some(&f.sample),
+            (None, None) => None,
+        }
     }
 
     /// The reward terms of the last step (zeros right after a reset).
@@ -664,8 +831,21 @@ impl Env {
         self.ep.as_ref().map_or([0.0; NUM_TERMS], |e| e.terms)
     }
 
-    /// Running measures of the current episode.
+    /// Running measures of the current episode; after a reset whose run-up diverged, an
+    /// episode of no steps that ended `Diverged` with the divergence message.
     pub fn status(&self) -> Option<EpisodeStatus> {
+        if let (None, Some(f)) = (&self.ep, &self.failed_start) {
+            return Some(EpisodeStatus {
+                steps: 0,
+                time: 0.0,
+                distance: 0.0,
+                heading_change: 0.0,
+                path_error: f64::NAN,
+                peak_g: 0.0,
+                end: EndReason::Diverged,
+                divergence: Some(f.divergence.clone()),
+            });
+        }
         let ep = self.ep.as_ref()?;
         let path_error = ep.task.path_error(ep.steps);
         Some(EpisodeStatus {

@@ -879,3 +879,228 @@ fn effect_draws_are_checked_and_absent_from_a_config_without_them() {
     let err = bad(0, "unmodelled.mount_resonance.frequency", u(0.0, 900.0));
     assert!(err.contains("mount_resonance"), "{err}");
 }
+
+/// The vector buffers of `n` sub-environments of `dim` entries, owned.
+struct OwnedBuffers {
+    obs: Vec<f32>,
+    reward: Vec<f64>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    terms: Vec<f64>,
+    reset: Vec<bool>,
+    factors: Vec<f64>,
+    end: Vec<u8>,
+}
+
+impl OwnedBuffers {
+    fn new(n: usize, dim: usize) -> Self {
+        Self {
+            obs: vec![0.0; n * dim],
+            reward: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            terms: vec![0.0; n * NUM_TERMS],
+            reset: vec![false; n],
+            factors: vec![0.0; n * NUM_FACTORS],
+            end: vec![0; n],
+        }
+    }
+
+    fn view(&mut self) -> VectorBuffers<'_> {
+        VectorBuffers {
+            obs: &mut self.obs,
+            reward: &mut self.reward,
+            terminated: &mut self.terminated,
+            truncated: &mut self.truncated,
+            terms: &mut self.terms,
+            reset: &mut self.reset,
+            factors: &mut self.factors,
+            end: &mut self.end,
+        }
+    }
+}
+
+#[test]
+fn a_diverged_autoreset_truncates_only_its_sub_environment() {
+    // The issue's case: a tire damper 1000 times too strong. Seeded 3, both sub-environments
+    // roll over at the first step, and both autoresets diverge in the run-up.
+    let mut c = EnvConfig::for_task(TaskKind::Braking);
+    c.params
+        .set("tire.damping", serde_json::json!(2e4))
+        .unwrap();
+    let mut v = VectorEnv::new(c, 2, Some(1)).unwrap();
+    let dim = v.obs_dim();
+    let mut b = OwnedBuffers::new(2, dim);
+    v.reset(
+        &[Some(3), Some(3)],
+        &ResetOptions::default(),
+        None,
+        &mut b.view(),
+    )
+    .unwrap();
+    v.step(&[0.0; 4], &mut b.view()).unwrap();
+    assert_eq!(b.end, [EndReason::Rollover as u8; 2]);
+    let last = b.obs.clone();
+    // Was an error for the whole call (DivergenceError in Python).
+    v.step(&[0.0; 4], &mut b.view()).unwrap();
+    assert_eq!(b.end, [EndReason::Diverged as u8; 2]);
+    assert_eq!(b.truncated, [true, true]);
+    assert_eq!(b.terminated, [false, false]);
+    assert_eq!(b.reset, [false, false]);
+    assert_eq!(b.reward, [0.0, 0.0]);
+    assert!(b.terms.iter().all(|t| *t == 0.0));
+    assert_eq!(b.obs, last, "the last valid observation");
+    for i in 0..2 {
+        let s = v.env(i).status().unwrap();
+        assert_eq!(s.end, EndReason::Diverged);
+        assert!(s.divergence.unwrap().contains("diverged"));
+        assert!(v.needs_reset(i));
+    }
+    // The next call tries a fresh reset on the continued stream (not the same draws again).
+    let first = *v.env(0).sample().unwrap();
+    v.step(&[0.0; 4], &mut b.view()).unwrap();
+    assert_ne!(v.env(0).sample().unwrap().terrain_seed, first.terrain_seed);
+}
+
+#[test]
+fn a_diverged_explicit_reset_marks_its_sub_environment_for_reset() {
+    let mut v = VectorEnv::new(EnvConfig::for_task(TaskKind::Braking), 2, Some(2)).unwrap();
+    let dim = v.obs_dim();
+    let mut b = OwnedBuffers::new(2, dim);
+    v.reset(
+        &[Some(1), Some(2)],
+        &ResetOptions::default(),
+        None,
+        &mut b.view(),
+    )
+    .unwrap();
+    v.step(&[0.5, 0.0, 0.5, 0.0], &mut b.view()).unwrap();
+    let before = b.obs.clone();
+    // A tire 10^5 times too stiff diverges in the first step of the run-up.
+    let stiff = ResetOptions::from_json(r#"{"params": {"tire.stiffness": 1e8}}"#).unwrap();
+    v.reset(
+        &[Some(7), None],
+        &stiff,
+        Some(&[true, false]),
+        &mut b.view(),
+    )
+    .unwrap();
+    assert_eq!(b.end[0], EndReason::Diverged as u8);
+    assert_eq!((b.truncated[0], b.reset[0]), (true, false));
+    assert_eq!(&b.obs[..dim], &before[..dim], "the last valid observation");
+    assert_eq!(&b.obs[dim..], &before[dim..], "masked out: untouched");
+    assert!(v.needs_reset(0) && !v.needs_reset(1));
+    let s = v.env(0).status().unwrap();
+    assert_eq!((s.end, s.steps), (EndReason::Diverged, 0));
+    assert!(s.divergence.unwrap().contains("diverged"));
+    // The next step resets sub-environment 0 (default options) and steps sub-environment 1.
+    v.step(&[0.5, 0.0, 0.5, 0.0], &mut b.view()).unwrap();
+    assert_eq!(b.reset, [true, false]);
+    assert_eq!(b.end, [EndReason::Running as u8; 2]);
+    assert_eq!(v.env(0).status().unwrap().steps, 0);
+    assert_eq!(v.env(1).status().unwrap().steps, 2);
+    // Other errors still fail the call.
+    let bad = ResetOptions::from_json(r#"{"params": {"tire.stiffness": -1}}"#).unwrap();
+    let err = v
+        .reset(&[None, None], &bad, None, &mut b.view())
+        .unwrap_err();
+    assert!(err.to_string().contains("tire.stiffness"), "{err}");
+    // A single environment still raises, and reports the divergence.
+    let mut env = Env::new(EnvConfig::for_task(TaskKind::Braking)).unwrap();
+    let mut obs = vec![0f32; dim];
+    let err = env.reset(Some(7), &stiff, &mut obs).unwrap_err();
+    assert!(matches!(err, crate::SimError::Diverged { .. }));
+    assert_eq!(env.status().unwrap().end, EndReason::Diverged);
+    assert!(obs.iter().all(|o| *o == 0.0), "no valid observation yet");
+    let err = env.step([0.0, 0.0], &mut obs).unwrap_err().to_string();
+    assert!(err.contains("diverged"), "{err}");
+}
+
+#[test]
+fn an_obstacle_at_or_behind_the_front_is_rejected() {
+    // Was accepted, and the traverse counted as an immediate success.
+    let mut env = Env::new(EnvConfig::for_task(TaskKind::Bump)).unwrap();
+    let mut obs = vec![0f32; env.obs_dim()];
+    for range in [-1.0, 0.0] {
+        let opts = ResetOptions {
+            obstacle_range: Some(range),
+            ..Default::default()
+        };
+        let err = env.reset(Some(0), &opts, &mut obs).unwrap_err().to_string();
+        assert!(err.contains("options.obstacle_range"), "{err}");
+        let json = format!(r#"{{"obstacle_range": {range}}}"#);
+        let err = ResetOptions::from_json(&json).unwrap_err().to_string();
+        assert!(err.contains("options.obstacle_range"), "{err}");
+    }
+    assert!(env.status().is_none(), "no episode started");
+    let mut c = EnvConfig::for_task(TaskKind::Ramp);
+    c.task_settings.obstacle_range = [-2.0, 3.0];
+    let err = Env::new(c).unwrap_err().to_string();
+    assert!(err.contains("task_settings.obstacle_range[0]"), "{err}");
+    // The smallest positive range is a running episode, not a success.
+    let opts = ResetOptions {
+        obstacle_range: Some(0.1),
+        ..Default::default()
+    };
+    env.reset(Some(0), &opts, &mut obs).unwrap();
+    env.step([0.0, 0.0], &mut obs).unwrap();
+    assert_eq!(env.status().unwrap().end, EndReason::Running);
+}
+
+/// Runs `env` for `steps` control steps of seeded random actions, resetting (unseeded) when an
+/// episode ends; returns every observation, reward and end reason, bit for bit.
+fn run_bits(env: &mut Env, steps: usize, actions: &mut ChaCha8Rng) -> Vec<u64> {
+    let mut obs = vec![0f32; env.obs_dim()];
+    let mut bits = Vec::new();
+    for _ in 0..steps {
+        let running = env.status().is_some_and(|s| s.end == EndReason::Running);
+        if !running {
+            match env.reset(None, &ResetOptions::default(), &mut obs) {
+                Ok(()) | Err(crate::SimError::Diverged { .. }) => {}
+                Err(e) => panic!("{e}"),
+            }
+        } else {
+            let mut draw = || (2.0 * crate::numerics::unit_uniform(actions) - 1.0) as f32;
+            let a = [draw(), draw()];
+            let r = env.step(a, &mut obs).unwrap();
+            bits.push(r.reward.to_bits());
+            bits.push(r.end as u64);
+        }
+        bits.extend(obs.iter().map(|o| o.to_bits() as u64));
+    }
+    bits
+}
+
+#[test]
+fn a_restored_env_continues_with_the_same_bits() {
+    for task in [TaskKind::Braking, TaskKind::Turning, TaskKind::Bump] {
+        let mut c = EnvConfig::for_task(task);
+        c.sensor.noise = true;
+        c.time_limit = 0.6;
+        let mut original = Env::new(c).unwrap();
+        // Before the first reset, right after it, mid-episode, and across later unseeded
+        // resets: save, restore, and run both on.
+        let mut obs = vec![0f32; original.obs_dim()];
+        let mut actions = ChaCha8Rng::seed_from_u64(9);
+        for (k, steps) in [0usize, 0, 7, 40].into_iter().enumerate() {
+            if k == 1 {
+                original
+                    .reset(Some(5), &ResetOptions::default(), &mut obs)
+                    .unwrap();
+            }
+            run_bits(&mut original, steps, &mut actions);
+            let text = original.state().to_json();
+            let state = EnvState::from_json(&text).unwrap();
+            assert_eq!(state, original.state());
+            let mut restored = Env::from_state(&state).unwrap();
+            assert_eq!(restored.state(), original.state(), "{task:?} at {k}");
+            let mut a3 = actions.clone();
+            let continued = run_bits(&mut restored, 60, &mut a3);
+            // The uninterrupted original against a restored copy.
+            let mut a5 = actions.clone();
+            let uninterrupted = run_bits(&mut original, 60, &mut a5);
+            assert_eq!(uninterrupted, continued, "{task:?} at {k}");
+            actions = a5;
+        }
+    }
+}
