@@ -155,6 +155,8 @@ class Result:
     localization: list[Cell]
     attribution: list[Attribution]
     accepted: list[str]
+    #: Effects that passed but left the gap unexplained (see the docs): not an attribution.
+    partial: list[str]
     ambiguous: list[list[str]]
     not_testable: list[str]
     confounded: list[dict[str, Any]]
@@ -182,6 +184,7 @@ class Result:
             "parameter_drift": self.parameter_drift,
             "unexplained": self.unexplained,
             "accepted": self.accepted,
+            "partial": self.partial,
             "confounded": self.confounded,
             "unexplained_cells": [asdict(c) for c in self.unexplained_cells],
             "gap_control": gs(self.gap_control),
@@ -814,6 +817,16 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
     if unexplained:
         f_excess, f_phases = _cell_excess(eng, final.test or [], te)
         unexplained_cells = _flag(f_excess, f_phases, eng.dt, opts)[:5]
+    # Effects that pass but leave the gap unexplained are partial: substitutes for the cause
+    # as often as parts of it (a drive latency and a battery sag stand in for a constant
+    # throttle the library lacks), so they are named as such and not as the attribution.
+    partial: list[str] = []
+    if unexplained and accepted_names:
+        partial, accepted_names = accepted_names, []
+        attributions = [
+            Attribution(a.effect, a.params, a.gap_reduction, a.interval, a.significant,
+                        a.signature, False, "partial: passes, but leaves the gap unexplained")
+            if a.effect in partial else a for a in attributions]
 
     after_by_trial = dict(zip(te, final.test or [], strict=False))
     records = [TraceRecord(p.file, p.group, p.tau, p.x, nominal[i].x,
@@ -827,7 +840,8 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
                        for g, p in eng.profiles.items()},
         repeatability_source=sources, gap_before=gap_before, gap_control=gap_control,
         gap_after=gap_after, timing_error_ms=timing, localization=localization[:8],
-        attribution=attributions, accepted=accepted_names, ambiguous=ambiguous,
+        attribution=attributions, accepted=accepted_names, partial=partial,
+        ambiguous=ambiguous,
         not_testable=not_testable, confounded=confounded, parameter_drift=drift,
         unexplained=unexplained, unexplained_cells=unexplained_cells, literature=literature,
         runs=model.runs, wall_time=time.perf_counter() - start,

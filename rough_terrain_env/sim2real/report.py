@@ -27,6 +27,10 @@ def verdict(result: Result) -> str:
         after = _interval(result.gap_after.value, result.gap_after.interval)
         return (f"explained by {names}{extra}: held-out gap {control} after retuning the "
                 f"factors, {after} with the effect")
+    if result.unexplained and result.partial:
+        return ("unexplained: " + " + ".join(result.partial) + " reduce the held-out gap "
+                "beyond retuning the factors but leave it above the trials' repeatability "
+                "(partial candidates, perhaps stand-ins for an effect the library lacks)")
     if result.unexplained:
         return ("unexplained: no candidate effect reduces the held-out gap beyond retuning the "
                 "factors, and the gap stays above the trials' repeatability")
