@@ -24,7 +24,6 @@ from rough_terrain_env.envs import ENV_IDS
 
 HAS_MOVIEPY = importlib.util.find_spec("moviepy") is not None
 SEED = 0
-PICKLING = "pickling (__getstate__/__setstate__ in envs/base.py) is another engineer's branch"
 
 
 
@@ -93,7 +92,6 @@ def test_environments_match(env_id: str) -> None:
     )
 
 
-@pytest.mark.xfail(strict=True, reason=PICKLING)
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_pickle_env(env_id: str) -> None:
     env = gym.make(env_id)
