@@ -28,32 +28,18 @@
 //!
 //! Why second order: the terrain is a bilinear heightfield and the contact forces have kinks
 //! wherever a slice crosses a cell or a wheel touches down, and past a kink any scheme is low
-//! order. The convergence study (`tests/convergence.rs`, 20 terrains of D = 2.3 for these
-//! figures) shows that halving the default's 2 ms step changes the stopping distance by at
-//! most 0.086 % at 2 m/s and, without the combined-slip weights, 0.076 % and 0.062 % at 2 and
-//! 4 m/s; against the midpoint rule at 0.5 ms its 2 ms stops are within 0.21 %, 0.21 % and
-//! 0.14 %, and within 0.36 % of RK4 at 2 ms (its stiff terms act over 4 ms, RK4's over 2 ms);
-//! the turn's path moves by 3.6e-4 of eq. 4.1's error between it and RK4. The midpoint rule
-//! at 2 ms, for comparison: halving moves the stops by up to 0.17 % and 0.21 % (2 and 4 m/s),
-//! the 0.5 ms runs are within 0.23 % and 0.31 %, the turn 3e-4 from RK4; RK4 at 2 ms costs
-//! 1.5 times the midpoint rule per step. The exception is a spinning stop (4 m/s with the
-//! combined-slip weights: the locked rear axle loses its side grip): its outcome is sensitive
-//! to every perturbation and run by run no scheme is converged (the default, halving 2 ms: 12
-//! of 20 terrains move by more than 0.5 %, halving 1 ms: 1 of 20; the midpoint rule 13 and 5
-//! of 20), while the mean over 100 terrains moves by 0.09 % (200 terrains: 0.31 %; the
-//! midpoint rule 0.21 % and 0.26 %). The obstacles' sharp edges need finer steps and a
-//! one-step scheme, whose derivative does not carry across an impact's kink: the midpoint rule
-//! at 0.25 ms for the traverse maneuver's accelerations (`maneuvers::traverse::TRAVERSE_DT`;
-//! the bump's peak moves by 0.11 % on halving it, by 0.55 % under Adams-Bashforth 2) and at
-//! 1 ms for the obstacle environments (`env::config::OBSTACLE_PHYSICS_DT`).
+//! order, so a second-order step at 2 ms is converged for the maneuvers (the figures, which
+//! `tests/convergence.rs` asserts, are in `docs/validation.md`). The obstacles' sharp edges need
+//! finer steps and a one-step scheme, whose derivative does not carry across an impact's kink:
+//! the midpoint rule at 0.25 ms for the traverse maneuver's accelerations
+//! (`maneuvers::TRAVERSE_DT`) and at 1 ms for the obstacle environments
+//! (`env::config::OBSTACLE_PHYSICS_DT`).
 //!
 //! By default ([`ContactUpdate::PerStep`]) a midpoint or RK4 step searches the wheel contacts
 //! at its first stage and replays them at the later ones (`terrain::contact`, "record and
-//! replay"), except near an obstacle's edges; `tests/convergence.rs` shows this moves the
-//! midpoint rule's stopping distance on flat and fractal ground by under 0.5 % (flat: under
-//! 1e-15 relative; fractal D = 2.3 at 2 and 4 m/s without the combined-slip weights: 0.18 %
-//! and 0.36 %; the spinning stop's mean over 100 terrains: 0.13 %) and the turn's path by
-//! 2.6e-4 of eq. 4.1's error. Adams-Bashforth 2's own steps search at their one evaluation.
+//! replay"), except near an obstacle's edges: it moves the results by a fraction of the step's
+//! own error (`docs/validation.md`). Adams-Bashforth 2's own steps search at their one
+//! evaluation.
 
 use serde::{Deserialize, Serialize};
 
