@@ -1,4 +1,5 @@
-"""``rough-terrain bench``: whole-simulator throughput on the reference workload.
+"""``rough-terrain throughput`` (alias ``bench``): whole-simulator throughput on the reference
+workload (the controller suite is ``rough-terrain benchmark``).
 
 The robot under the eq. 3.2 speed controller over fractal terrain of D = 2.3, timed inside
 Rust (no Python in the loop): integrator steps per second and real-time factor on one core,
@@ -38,7 +39,7 @@ def measure(steps: int = 20_000, threads: int | None = None, repeats: int = 5) -
 
 
 def _bench(args: argparse.Namespace) -> int:
-    outputs = Outputs("bench", args.force)
+    outputs = Outputs("throughput", args.force)
     outputs.file("--json", args.json)
     outputs.check()
     result = measure(args.steps, args.threads, args.repeats)
@@ -52,7 +53,8 @@ def _bench(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Adds ``bench``."""
-    parser = sub.add_parser("bench", help="measure simulator throughput")
+    parser = sub.add_parser("throughput", aliases=["bench"],
+                            help="measure simulator throughput (alias: bench)")
     add_json_argument(parser, "the result")
     add_force_argument(parser)
     parser.add_argument("--steps", type=_args.int_at_least(1), default=20_000,
