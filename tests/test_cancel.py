@@ -12,6 +12,7 @@ import pytest
 from rough_terrain_env import maneuvers
 
 
+@pytest.mark.usefixtures("python_sigint")
 def test_sigint_interrupts_a_long_batch() -> None:
     # About 100 s of runs on one worker; SIGINT arrives after 0.5 s.
     cases = [

@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rough_terrain_env
-from rough_terrain_env import Params, RoughTerrainError
+from rough_terrain_env import ParameterError, Params, RoughTerrainError
 from rough_terrain_env.envs import ENV_IDS
 from rough_terrain_env.envs.vector import RoughTerrainVectorEnv
 
@@ -72,7 +72,7 @@ def test_any_float32_action(env: gym.Env, a: tuple[float, float], steps: int) ->
     env.reset(seed=2)
     if not np.isfinite(action).all():
         k = int(np.flatnonzero(~np.isfinite(action))[0])
-        with pytest.raises(ValueError, match=rf"action\[{k}\]"):
+        with pytest.raises(ParameterError, match=rf"action\[{k}\]"):
             env.step(action)
         action = np.zeros(2, np.float32)
     for _ in range(steps):

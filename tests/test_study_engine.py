@@ -116,6 +116,7 @@ def test_an_interrupted_chunk_write_leaves_no_part_behind(tmp_path, model, rows,
     assert r.damaged == [] and r.computed == N - 4 and r.values.tobytes() == reference
 
 
+@pytest.mark.usefixtures("python_sigint")
 def test_ctrl_c_keeps_every_finished_chunk_and_the_folder_resumes(tmp_path, model, rows,
                                                                    reference):
     def ctrl_c_after_the_second(i: int) -> None:

@@ -243,7 +243,9 @@ def _write(root: Path, case_seed: int, klass: str, experiment: str,
            "--library", str(lib_file), "--experiment", experiment]
     for name in library or ():
         cmd += ["--candidate", name]
-    subprocess.run(cmd, check=True)
+    # From the temporary folder: `-m` puts the working directory first on sys.path, and a
+    # source checkout there (without the compiled extension) would shadow the installed package.
+    subprocess.run(cmd, check=True, cwd=root)
     return out, truth_file, json.loads(lib_file.read_text())["exclude"]
 
 

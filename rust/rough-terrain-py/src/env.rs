@@ -25,17 +25,6 @@ fn options(text: Option<&str>) -> PyResult<ResetOptions> {
     }
 }
 
-/// A rejected action is a `ValueError`, as Gymnasium users catch it; other step errors (a
-/// divergence) keep their own class.
-fn action_error(err: rough_terrain_core::SimError) -> PyErr {
-    match err {
-        rough_terrain_core::SimError::InvalidValue { .. } => {
-            pyo3::exceptions::PyValueError::new_err(err.to_string())
-        }
-        other => crate::errors::to_py(other),
-    }
-}
-
 /// The (drive, steering) pair of a shape (2,) array; the core checks the values.
 fn action_pair(action: &PyReadonlyArray1<'_, f32>) -> PyResult<[f32; 2]> {
     let a = action.as_array();
@@ -244,7 +233,7 @@ impl PyEnv {
         let a = action_pair(&action)?;
         let o = slice_mut("obs", &mut obs)?;
         let env = &mut self.inner;
-        let r = py.detach(|| env.step(a, o)).map_err(action_error)?;
+        let r = py.detach(|| env.step(a, o)).py()?;
         Ok((r.reward, r.terminated, r.truncated, r.end.name()))
     }
 
