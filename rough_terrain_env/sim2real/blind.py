@@ -20,6 +20,11 @@ Classes:
 - ``fault``: a fault outside every model (a sensor scale error, a vibration, a logger clock
   that runs fast), which must not be attributed to a physical effect.
 
+After the cases, the known-effect checks (:func:`known_effect_checks`) on data made with the
+thesis's own drive, ``constant_throttle``: left out of the library it must stay unexplained in
+``ax`` after the contact; restored it must be attributed; fitted on each obstacle's slower speed
+sets it must be attributed on the fastest.
+
 Scores (per class): top-1 accuracy and the truth inside the reported ambiguity set for the
 in-library cases whose effect is testable (the true effect, refitted with the factors, gives a
 significant held-out shrinkage), the median relative error of the fitted parameters, the
