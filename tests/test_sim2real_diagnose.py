@@ -148,3 +148,28 @@ def test_a_departure_confined_to_a_cell_is_not_diluted_away(tmp_path: Path) -> N
     assert r.unexplained
     assert r.gap_after.interval[0] < 0.25 < r.gap_after.interval[1]  # the total alone: no
     assert any(c.band[0] >= 30.0 for c in r.unexplained_cells[:3])
+
+
+def test_literature_ratings_take_repeats_of_another_length() -> None:
+    # Repeats of a set can hold a sample more or less than each other (a stretched log, a
+    # window that starts a sample later); the ratings compared them sample by sample and
+    # raised (a blind-check fault case, seed 200009).
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    dt = 0.005
+    rng = np.random.default_rng(0)
+
+    def trial(n: int, t0: float) -> SimpleNamespace:
+        tau = t0 + dt * np.arange(n)
+        x = np.vstack([np.sin(20 * tau), 0.1 * np.cos(5 * tau), 9.81 + np.sin(30 * tau)])
+        return SimpleNamespace(tau=tau, x=x + 0.01 * rng.standard_normal(x.shape))
+
+    trials = [trial(247, -0.25), trial(246, -0.245)]
+    eng = SimpleNamespace(sets={"bump-a": [0, 1]}, trials=trials, dt=dt)
+    sims = [SimpleNamespace(x=t.x * 1.05) for t in trials]
+    out = diagnose._literature(eng, sims, [0, 1])  # type: ignore[arg-type]
+    for channel in ("ax", "az"):
+        assert 0.5 < out[channel]["repeat_iso18571_rating"] <= 1.0
+        assert out[channel]["sets"] == 1

@@ -141,6 +141,8 @@ class CaseScore:
     right_cells: bool | None
     false_attribution: bool | None
     wall_time: float
+    #: The diagnosis's error, for a case it could not finish.
+    error: str | None = None
 
 
 def _true_cell(truth: dict[str, Any], folder: Path, opts: Any) -> tuple[str, tuple[float, float]]:
@@ -205,6 +207,18 @@ def score_case(seed: int, klass: str, folder: Path, truth: dict[str, Any], resul
     return s
 
 
+def failed_case(seed: int, klass: str, truth: dict[str, Any], exc: Exception,
+                wall: float) -> CaseScore:
+    """A case whose diagnosis raised: scored as a miss (no attribution, nothing unexplained)
+    with the error kept."""
+    names = [e["name"] for e in truth["case"]["effects"]]
+    miss = False if klass in ("in_library", "out_of_library") else None
+    s = CaseScore(seed, klass, names, [], [], False, miss, miss, None, None, None, miss, None,
+                  wall)
+    s.error = f"{type(exc).__name__}: {exc}"
+    return s
+
+
 def _rate(values: Sequence[bool | None]) -> dict[str, Any]:
     v = [x for x in values if x is not None]
     return {"rate": (sum(v) / len(v)) if v else None, "n": len(v)}
@@ -232,6 +246,8 @@ def summarise(scores: Sequence[CaseScore]) -> dict[str, Any]:
         "targets": {"false_attribution_max": 0.05, "top1_min": 0.9, "in_ambiguity_min": 0.98,
                     "param_error_max": 0.15, "shrinkage_min": 0.8,
                     "kept_unexplained_min": 0.8, "right_cells_min": 0.8},
+        "errors": [{"seed": s.seed, "class": s.klass, "error": s.error}
+                   for s in scores if s.error is not None],
         "details": [asdict(s) for s in scores],
     }
 
@@ -322,15 +338,21 @@ def run(*, cases: int, seed: int = 0, threads: int | None = None, progress: bool
                 case_seed = seed * 100_003 + k * len(CLASSES) + CLASSES.index(klass)
                 out, truth_file, exclude = _write(root, case_seed, klass, experiment, library)
                 t0 = time.perf_counter()
-                result = diagnose(out, exclude=base + exclude, options=opts)
-                wall = time.perf_counter() - t0
                 truth = json.loads(truth_file.read_text())
-                scores.append(score_case(case_seed, klass, out, truth, result, opts, wall))
+                try:
+                    result = diagnose(out, exclude=base + exclude, options=opts)
+                    score = score_case(case_seed, klass, out, truth, result, opts,
+                                       time.perf_counter() - t0)
+                except (ValueError, RuntimeError) as exc:
+                    # One case that fails is a result of the check, not the end of it.
+                    score = failed_case(case_seed, klass, truth, exc, time.perf_counter() - t0)
+                scores.append(score)
                 if progress:
                     s = scores[-1]
                     print(f"[blind {len(scores)}/{cases * len(classes)}] {klass}: truth "
                           f"{s.truth or '-'}, accepted {s.accepted or '-'}, unexplained "
-                          f"{s.unexplained} ({wall:.0f} s)", file=sys.stderr)
+                          f"{s.unexplained} ({s.wall_time:.0f} s)"
+                          + (f"; error: {s.error}" if s.error else ""), file=sys.stderr)
         summary = summarise(scores)
         summary["experiment"] = experiment
         summary["library"] = list(library) if library is not None else "all"
@@ -356,6 +378,9 @@ def format_text(summary: dict[str, Any]) -> str:
         f"  no effect: false attribution {r(summary['none']['false_attribution'])} (5 %)",
         f"  out of library: kept unexplained {r(summary['out_of_library']['kept_unexplained'])}"
         f" (80 %), right cells {r(summary['out_of_library']['right_cells'])} (80 %)",
+        *([f"  {len(summary['errors'])} cases the diagnosis could not finish: "
+            + "; ".join(f"{e['class']} {e['seed']}: {e['error']}" for e in summary["errors"])]
+          if summary.get("errors") else []),
         f"  faults: attributed to a physical effect "
         f"{r(summary['fault']['attributed_to_physical'])}",
         *[f"  check {name}: {'pass' if c['passed'] else 'FAIL'} (accepted "

@@ -1000,7 +1000,10 @@ def _literature(eng: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
             ref = eng.trials[members[0]].x[c] - g
             pairs = [("", by_trial[members[0]].x[c] - g)]
             if len(members) > 1:
-                pairs.append(("repeat_", eng.trials[members[1]].x[c] - g))
+                # The repeat on the first trial's instants (its own grid may start a sample
+                # later or hold one sample fewer).
+                first, second = eng.trials[members[0]], eng.trials[members[1]]
+                pairs.append(("repeat_", np.interp(first.tau, second.tau, second.x[c]) - g))
             for prefix, cand in pairs:
                 r = metrics.iso18571(ref, cand, eng.dt)
                 f = metrics.sprague_geers(ref, cand)
