@@ -358,29 +358,36 @@ def _phases(p: Prepared, tr: SimTrace) -> list[cells.Phase]:
     return cells.traverse_phases(marks, float(p.tau[0]), last)
 
 
+def _cell_energies(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
+                   ) -> tuple[FloatArray, FloatArray, list[cells.Phase]]:
+    """Per trial, the residual energy of each (channel, phase, band) cell in repeatability
+    units and what the repeatability predicts there (trials x channels x phases x bands;
+    NaN for a phase a trial lacks, lined up by name), and the longest phase list."""
+    shape = (len(idx), 3, len(cells.TRAVERSE_PHASES), len(cells.BANDS_HZ))
+    energy, expected = np.full(shape, np.nan), np.full(shape, np.nan)
+    ref_phases: list[cells.Phase] = []
+    for k, (tr, i) in enumerate(zip(traces, idx, strict=True)):
+        p = engine.trials[i]
+        phases = _phases(p, tr)
+        if len(phases) > len(ref_phases):
+            ref_phases = phases
+        r = (p.x - tr.x) / np.sqrt(engine.scale(i))
+        e = cells.cell_energies(r, p.tau, phases, engine.dt)
+        x = _expected(engine, p, phases)
+        for j, ph in enumerate(phases):
+            energy[k, :, cells.TRAVERSE_PHASES.index(ph.name), :] = e[:, j, :]
+            expected[k, :, cells.TRAVERSE_PHASES.index(ph.name), :] = x[:, j, :]
+    return energy, expected, ref_phases
+
+
 def _cell_excess(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
                  ) -> tuple[FloatArray, list[cells.Phase]]:
     """Mean per-sample excess energy per (channel, phase, band) over the trials, in
     repeatability units: residual energy minus what repeatability predicts (per sample, one
-    unit spread over the bands as the repeats' own spectra spread it)."""
-    total = None
-    ref_phases: list[cells.Phase] = []
-    for tr, i in zip(traces, idx, strict=True):
-        p = engine.trials[i]
-        phases = _phases(p, tr)
-        if not ref_phases or len(phases) > len(ref_phases):
-            ref_phases = phases
-        r = (p.x - tr.x) / np.sqrt(engine.scale(i))
-        e = cells.cell_energies(r, p.tau, phases, engine.dt)
-        # Expected energy of a perfect model's residual in each cell (from the repeats).
-        e = e - _expected(engine, p, phases)
-        # Phases dropped by an early run end line up by name.
-        full = np.zeros((3, len(cells.TRAVERSE_PHASES), len(cells.BANDS_HZ)))
-        for j, ph in enumerate(phases):
-            full[:, cells.TRAVERSE_PHASES.index(ph.name), :] = e[:, j, :]
-        total = full if total is None else total + full
-    assert total is not None
-    return total / len(idx), ref_phases
+    unit spread over the bands as the repeats' own spectra spread it); a phase a trial lacks
+    counts 0 for it."""
+    energy, expected, ref_phases = _cell_energies(engine, traces, idx)
+    return np.nan_to_num(energy - expected).sum(axis=0) / len(idx), ref_phases
 
 
 def _worst_cell(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int],
@@ -388,23 +395,13 @@ def _worst_cell(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int],
     """The largest lower confidence bound, over the cells, of a cell's residual energy over
     what the repeatability predicts there, minus 1 (0: as the repeats; Bonferroni over the
     cells)."""
-    ratios = []
-    for tr, i in zip(traces, idx, strict=True):
-        p = engine.trials[i]
-        phases = _phases(p, tr)
-        r = (p.x - tr.x) / np.sqrt(engine.scale(i))
-        e = cells.cell_energies(r, p.tau, phases, engine.dt)
-        full = np.full((3, len(cells.TRAVERSE_PHASES), len(cells.BANDS_HZ)), np.nan)
-        for j, ph in enumerate(phases):
-            full[:, cells.TRAVERSE_PHASES.index(ph.name), :] = (
-                e[:, j, :] / np.maximum(_expected(engine, p, [ph])[:, 0, :], 1e-12))
-        ratios.append(full)
-    if not ratios:
+    if not idx:
         return -math.inf
-    stack = np.array(ratios)  # trials x channels x phases x bands
-    mean = np.nanmean(stack, axis=0)
+    energy, expected, _ = _cell_energies(engine, traces, idx)
+    ratios = energy / np.maximum(expected, 1e-12)
+    mean = np.nanmean(ratios, axis=0)
     flat = int(np.nanargmax(mean))
-    values = stack.reshape(stack.shape[0], -1)[:, flat]
+    values = ratios.reshape(ratios.shape[0], -1)[:, flat]
     values = values[np.isfinite(values)]
     if values.size < 3:
         return -math.inf
