@@ -157,10 +157,11 @@ class FieldTrialResult:
     """A field trial as its logger recorded it (times in s after placement).
 
     ``t`` and ``ax``, ``ay``, ``az`` are the logged samples (m/s^2, sensor axes); ``gx``,
-    ``gy``, ``gz`` the gyro's (rad/s; empty without the gyro). ``events`` holds the ideal
+    ``gy``, ``gz`` the gyro's (rad/s; empty without the gyro); ``steer`` the steer command
+    in force at each sample (rad; empty unless the drive steers). ``events`` holds the ideal
     times ``front_touch``, ``front_leave``, ``rear_touch``, ``rear_leave`` and ``landing``
-    (None when they do not happen, and for free driving); ``approach_speed`` is the mean
-    forward speed over the last 0.5 s before contact.
+    (None when they do not happen, and for free driving) and a braked trial's ``stop``;
+    ``approach_speed`` is the mean forward speed over the last 0.5 s before contact.
     """
 
     t: np.ndarray
@@ -170,6 +171,7 @@ class FieldTrialResult:
     gx: np.ndarray
     gy: np.ndarray
     gz: np.ndarray
+    steer: np.ndarray
     events: dict[str, float | None]
     contact_speed: float | None
     approach_speed: float | None
@@ -302,8 +304,11 @@ def field_trial(
     ``logger`` goes to ``LoggerConfig`` (``start``, ``sample_rate_hz``, ``filter``, ``noise``,
     ``saturation``, ``quantisation``, ``seed``, ``gyro``, ``gyro_noise_rms``); ``drive`` is
     ``{"kind": "speed_hold"}`` (the default: eq. 3.2, or the constant throttle of
-    ``unmodelled.constant_throttle``) or ``{"kind": "replay", "throttle" | "target_speed":
-    {"t": [...], "value": [...]}, "steer": {...}}`` (zero-order hold). Unmodelled effects are
+    ``unmodelled.constant_throttle``), ``{"kind": "replay", "throttle" | "target_speed":
+    {"t": [...], "value": [...]}, "steer": {...}}`` (zero-order hold), ``{"kind": "brake",
+    "at": s}`` (the rear wheels locked from ``at``: section 4.2.1) or ``{"kind": "turn", "at":
+    s}`` (the turning maneuver's steer step from ``at``; ``theta_max``, ``rise_time``,
+    ``hold_time`` override it). Unmodelled effects are
     parameters: ``overrides={"unmodelled.drive_latency.delay": 0.02}``. Extra keyword
     arguments go to ``FieldTrialConfig`` (``dt``, ``integrator``, ``record_every``, ...).
     """

@@ -104,6 +104,52 @@ def test_rosbag2_holds_the_same_samples_as_csv(tmp_path: Path) -> None:
         np.testing.assert_allclose(tb.accel, ta.accel, rtol=0, atol=1e-9)
 
 
+def test_braking_trials_log_the_stop_and_end_after_it(tmp_path: Path) -> None:
+    plan = [twin.PlannedTrial("braking", "none", v, f"b{v}") for v in (2.0, 4.0)]
+    exp = tmp_path / "exp.json"
+    exp.write_text(json.dumps({"trials": [p.__dict__ for p in plan]}))
+    truth = twin.make(tmp_path / "ds", seed=5, experiment=str(exp))
+    data = load_dataset(tmp_path / "ds")
+    rate = 200.0
+    durations = []
+    for tr, tt in zip(data.trials, truth.trials, strict=True):
+        assert (tr.spec.maneuver, tr.spec.obstacle, tr.command) == ("braking", "none", None)
+        t, ax = np.asarray(tr.t), np.asarray(tr.accel)[:, 0]
+        brake = tt.logger_lead  # on the log's clock: the logger started this long before
+        rolling = ax[(t > brake - 0.3) & (t < brake)].mean()
+        braked = ax[(t > brake + 0.2) & (t < brake + 0.6)].mean()
+        # Rear wheels locked: about 2.7 m/s^2 of deceleration read as a negative ax.
+        assert abs(rolling) < 0.3 and -3.5 < braked < -2.0, (rolling, braked)
+        durations.append(t[-1] - brake)
+        assert t.size == pytest.approx(t[-1] * rate + 1)
+    # The log ends half a second after the stop: the faster stop is longer, by about the
+    # ratio of the speeds.
+    assert 1.5 < durations[1] / durations[0] < 2.3, durations
+
+
+def test_turns_log_their_commands_in_both_storages(tmp_path: Path) -> None:
+    csv = twin.make(tmp_path / "csv", seed=4, experiment="turning")
+    twin.make(tmp_path / "bag", seed=4, experiment="turning", storage="rosbag2")
+    a, b = load_dataset(tmp_path / "csv"), load_dataset(tmp_path / "bag")
+    for ta, tb, tt in zip(a.trials, b.trials, csv.trials, strict=True):
+        assert ta.spec.maneuver == "turning" and ta.command is not None
+        speed, steer = ta.command.at(ta.t)
+        assert np.all(speed == round(tt.true_speed, 2))
+        # Straight until the step a logger lead after the log's start, then the thesis's
+        # 0.07 rad peak, back to straight before the log ends.
+        assert np.all(steer[ta.t < tt.logger_lead] == 0.0)
+        assert steer.max() == pytest.approx(0.07)
+        assert steer[-1] == 0.0
+        # A left turn: the centripetal specific force on ay in the hold, about v^2 tan(theta) / L
+        # with the 0.25 m wheelbase.
+        ay = np.asarray(ta.accel)[:, 1]
+        hold = (ta.t > tt.logger_lead + 0.4) & (ta.t < tt.logger_lead + 1.2)
+        assert ay[hold].mean() > 0.5 * tt.true_speed**2 * 0.07 / 0.25
+        np.testing.assert_allclose(tb.accel, ta.accel, rtol=0, atol=1e-9)
+        assert tb.command is not None
+        np.testing.assert_allclose(tb.command.at(tb.t)[1], steer, rtol=1e-6)  # float32
+
+
 def test_effect_and_fault_specs_are_checked() -> None:
     with pytest.raises(ValueError, match="unknown effect 'nope'"):
         twin.parse_effect("nope")
@@ -129,10 +175,17 @@ def test_experiment_files_are_checked(tmp_path: Path) -> None:
                                            "speed": 20.0, "group": "a"}]}))
     with pytest.raises(ValueError, match=r"speed must be a number in \[0.5, 8\]"):
         twin.load_experiment(str(bad))
+    bad.write_text(json.dumps({"trials": [{"maneuver": "braking", "obstacle": "bump",
+                                           "speed": 3.0, "group": "a"}]}))
+    with pytest.raises(ValueError, match=r"trials\[0\].*'braking' over 'bump'"):
+        twin.load_experiment(str(bad))
     with pytest.raises(ValueError, match="neither a named experiment"):
         twin.load_experiment(str(tmp_path / "missing.json"))
     assert len(twin.load_experiment("thesis")) == 60
     assert len(twin.load_experiment("bump")) == 30
+    for name in ("braking", "turning"):
+        plan = twin.load_experiment(name)
+        assert len(plan) == 30 and {p.maneuver for p in plan} == {name}
 
 
 def test_cli_refuses_to_write_over_data_or_put_the_truth_inside(tmp_path: Path,

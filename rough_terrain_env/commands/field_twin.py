@@ -75,8 +75,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                        "effects (for checking the diagnosis)")
     p.add_argument("--experiment", default="thesis", metavar="NAME|FILE",
                    help="thesis (bump and ramp traversals of Tables 3.3-3.4, the default), "
-                   "bump (its bump traversals), small (four bump traversals per speed set) "
-                   "or a JSON file of planned trials")
+                   "bump (its bump traversals), small (four bump traversals per speed set), "
+                   "braking or turning (section 4.2's maneuvers on flat ground at 2, 3 and "
+                   "4 m/s) or a JSON file of planned trials")
     p.add_argument("--effect", action="append", default=[], metavar="NAME[:PARAM=VALUE,...]",
                    help="an unmodelled effect (repeatable; defaults from --list-effects)")
     p.add_argument("--fault", action="append", default=[], metavar="NAME[:KEY=VALUE,...]",

@@ -528,14 +528,25 @@ class _Candidate:
     fit: _Fit | None = None
 
 
+def _files(files: list[str]) -> str:
+    """A list of file names for a message: all of a few, else the first three and a count."""
+    if len(files) <= 4:
+        return ", ".join(files)
+    return f"{', '.join(files[:3])} and {len(files) - 3} more"
+
+
 def engine_for(folder: str | Path, opts: Options) -> _Engine:
     """The dataset in ``folder`` loaded, prepared and split, its repeatability measured, and
     the forward model of its robot."""
     data = load_dataset(folder, on_error="exclude")
     trials, left = prepare(data, opts.prepare)
     if len(trials) < 4:
+        by_reason: dict[str, list[str]] = {}
+        for x in left:
+            by_reason.setdefault(x.reason, []).append(x.file)
         raise ValueError(f"{folder}: {len(trials)} usable trials (need at least 4); left out: "
-                         + "; ".join(f"{x.file}: {x.reason}" for x in left))
+                         + "; ".join(f"{_files(files)}: {reason}"
+                                     for reason, files in by_reason.items()))
     base = data.manifest.robot_params().with_overrides(
         dict(nominal_sensor_overrides(data.manifest.sensor)))
     model = ForwardModel(base, threads=opts.threads)

@@ -3,8 +3,11 @@ with the nuisances real logs have, for checking the diagnosis on data whose caus
 
 An experiment is a list of planned trials (:class:`PlannedTrial`). The default, ``thesis``,
 is the thesis's validation experiment: the bump and ramp traversals of sections 3.5.2-3.5.3,
-ten trials at each of the three speed sets of Tables 3.3 and 3.4. For each trial the twin draws,
-from one seeded stream and in a fixed order:
+ten trials at each of the three speed sets of Tables 3.3 and 3.4. ``braking`` and ``turning``
+are the maneuvers of section 4.2 on flat ground (ten trials at each of :data:`FLAT_SETS`): a
+braked trial has no command log (its maneuver says the rear wheels lock), a turn logs its
+speed and steering commands. For each trial the twin draws, from one seeded stream and in a
+fixed order:
 
 - the robot's own small departures from the nominal parameters (the ten physical factors of
   Table 4.1 normal about nominal with u = 3 sigma / mean = :attr:`Nuisances.param_uncertainty`,
@@ -13,8 +16,8 @@ from one seeded stream and in a fixed order:
   +-:attr:`Nuisances.speed_jitter` (the tables give speeds to 0.1 m/s);
 - the logged speed: the true speed plus normal measurement error of
   :attr:`Nuisances.speed_error` (the manifest says how it was measured);
-- when the logger starts before the front wheels' contact (uniform in
-  :attr:`Nuisances.logger_lead`): the log is not synchronised with the run;
+- when the logger starts before the front wheels' contact, the brake application or the steer
+  step (uniform in :attr:`Nuisances.logger_lead`): the log is not synchronised with the run;
 - the seed of the sensor's noise (Table A.6's 10 mg, the 12-bit converter of Table A.7 and the
   +-4 g range act on every sample, in the core's chain).
 
@@ -40,11 +43,15 @@ from rough_terrain_env.field import (
     FORMAT_ID,
     AccelerationValue,
     ChannelSpec,
+    CommandLog,
+    CommandSpec,
     Dataset,
     FilterSpec,
     Orientation,
     RosSpec,
     SensorSpec,
+    Series,
+    TopicSpec,
     Trial,
     TrialSpec,
     write_dataset,
@@ -69,15 +76,18 @@ class Nuisances:
     #: Range of the logger's start before the front wheels' contact, s: an operator starting
     #: the logger by hand as the robot nears the obstacle.
     logger_lead: tuple[float, float] = (0.45, 0.95)
-    #: Length of each log, s.
+    #: Length of each traverse's log, s.
     record_length: float = 2.2
+    #: Logging after a stop or the end of a turn's steer command, s: the operator stops the
+    #: logger once the maneuver is over.
+    maneuver_tail: float = 0.5
     #: u = 3 sigma / mean of the robot's own departure from its nominal parameters (eq. 4.11):
     #: the owner's measurements of Appendix A are good to a few percent.
     param_uncertainty: float = 0.05
 
     def check(self) -> None:
         """Raises ValueError naming a value outside its domain."""
-        for name in ("speed_jitter", "speed_error", "param_uncertainty"):
+        for name in ("speed_jitter", "speed_error", "param_uncertainty", "maneuver_tail"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"nuisances.{name} must be finite and >= 0, got {v}")
@@ -94,10 +104,21 @@ class Nuisances:
 class PlannedTrial:
     """One trial of an experiment: what is driven, over what, how fast, and its set."""
 
-    maneuver: Literal["traverse"]
-    obstacle: Literal["bump", "ramp"]
+    maneuver: Literal["traverse", "braking", "turning"]
+    obstacle: Literal["bump", "ramp", "none"]
     speed: float
     group: str
+
+
+#: The speed sets of the flat-ground experiments, m/s. **ASSUMPTION**: the thesis brakes and
+#: turns at 4 m/s only (section 4.3.3); two slower sets give the speed dependence a
+#: diagnosis needs, as Tables 3.3-3.4's three sets do for the traversals.
+FLAT_SETS = {"slow": 2.0, "medium": 3.0, "fast": 4.0}
+#: Trials per set of the flat-ground experiments (Tables 3.3-3.4's ten).
+FLAT_TRIALS = 10
+#: Longest run after the brake application or the steer step's start, s: a stop from the
+#: fastest set takes 1.7 s on the nominal robot (``rough-terrain braking``-like runs).
+FLAT_RUN = 4.0
 
 
 def thesis_experiment() -> list[PlannedTrial]:
@@ -125,14 +146,25 @@ def small_experiment() -> list[PlannedTrial]:
     return out
 
 
+def flat_experiment(maneuver: Literal["braking", "turning"]) -> list[PlannedTrial]:
+    """Section 4.2's emergency stop or turn on flat ground, :data:`FLAT_TRIALS` at each of
+    :data:`FLAT_SETS`."""
+    return [PlannedTrial(maneuver, "none", v, f"{maneuver}-{group}")
+            for group, v in FLAT_SETS.items() for _ in range(FLAT_TRIALS)]
+
+
 #: Named experiments: ``--experiment NAME``.
 EXPERIMENTS = {"thesis": thesis_experiment, "bump": bump_experiment,
-               "small": small_experiment}
+               "small": small_experiment, "braking": lambda: flat_experiment("braking"),
+               "turning": lambda: flat_experiment("turning")}
+#: What a planned trial may drive over, by maneuver.
+PLANNED_OBSTACLES = {"traverse": ("bump", "ramp"), "braking": ("none",), "turning": ("none",)}
 
 
 def load_experiment(name_or_file: str) -> list[PlannedTrial]:
     """A named experiment (:data:`EXPERIMENTS`) or a JSON file holding
-    ``{"trials": [{"maneuver": "traverse", "obstacle": ..., "speed": ..., "group": ...}]}``."""
+    ``{"trials": [{"maneuver": ..., "obstacle": ..., "speed": ..., "group": ...}]}`` (see
+    :data:`PLANNED_OBSTACLES`)."""
     if name_or_file in EXPERIMENTS:
         return EXPERIMENTS[name_or_file]()
     path = Path(name_or_file)
@@ -151,15 +183,17 @@ def load_experiment(name_or_file: str) -> list[PlannedTrial]:
         where = f"{path}: trials[{i}]"
         if not isinstance(t, dict) or set(t) != {"maneuver", "obstacle", "speed", "group"}:
             raise ValueError(f"{where}: needs exactly maneuver, obstacle, speed, group")
-        if t["maneuver"] != "traverse" or t["obstacle"] not in ("bump", "ramp"):
-            raise ValueError(f"{where}: only traverse trials over a bump or a ramp are planned "
-                             f"this way, got {t['maneuver']!r} over {t['obstacle']!r}")
+        allowed = PLANNED_OBSTACLES.get(t["maneuver"])
+        if allowed is None or t["obstacle"] not in allowed:
+            raise ValueError(f"{where}: planned trials are traverses over a bump or a ramp, or "
+                             f"braking or turning over none; got {t['maneuver']!r} over "
+                             f"{t['obstacle']!r}")
         speed = t["speed"]
         if not isinstance(speed, (int, float)) or not 0.5 <= speed <= 8.0:
             raise ValueError(f"{where}.speed must be a number in [0.5, 8] m/s, got {speed!r}")
         if not isinstance(t["group"], str) or not t["group"]:
             raise ValueError(f"{where}.group must be a non-empty string")
-        out.append(PlannedTrial("traverse", t["obstacle"], float(speed), t["group"]))
+        out.append(PlannedTrial(t["maneuver"], t["obstacle"], float(speed), t["group"]))
     return out
 
 
@@ -281,6 +315,7 @@ class TrialTruth:
 
     file: str
     group: str
+    maneuver: str
     obstacle: str
     true_speed: float
     logged_speed: float
@@ -350,10 +385,32 @@ def sensor_spec(params: Params) -> SensorSpec:
 
 CHANNELS = (ChannelSpec("t", "s", "none"), ChannelSpec("ax", "m/s^2", "sensor"),
             ChannelSpec("ay", "m/s^2", "sensor"), ChannelSpec("az", "m/s^2", "sensor"))
+#: The command channels of a turn's log.
+COMMAND_CHANNELS = (ChannelSpec("speed_cmd", "m/s", "none"), ChannelSpec("steering", "rad", "none"))
+#: The command topic of the twin's rosbag2 turns (ackermann_msgs AckermannDriveStamped).
+DRIVE_TOPIC = "/drive"
 
 
 #: The IMU topic of the twin's rosbag2 trials.
 IMU_TOPIC = "/imu/data"
+
+
+def _log_samples(maneuver: str, res: maneuvers.FieldTrialResult, nz: Nuisances,
+                 rate: float) -> int:
+    """How many of a trial's samples the logger kept: a traverse's record length; a stop's
+    or a turn's samples up to :attr:`Nuisances.maneuver_tail` after its end (the stop, or
+    the steer command's return to zero; the whole run if the robot never stops)."""
+    t = np.asarray(res.t)
+    if maneuver == "traverse":
+        return min(t.size, int(nz.record_length * rate))
+    if maneuver == "braking":
+        end = res.events["stop"]
+    else:
+        steering = np.flatnonzero(np.asarray(res.steer) != 0.0)
+        end = float(t[steering[-1]]) if steering.size else None
+    if end is None:
+        return t.size
+    return int(np.searchsorted(t, end + nz.maneuver_tail, side="right"))
 
 
 def make(out: str | Path, *, seed: int, experiment: str = "thesis",
@@ -379,31 +436,50 @@ def make(out: str | Path, *, seed: int, experiment: str = "thesis",
         lead = float(rng.uniform(*nz.logger_lead))
         noise_seed = int(rng.integers(0, 2**63))
         file = f"trial_{k + 1:03d}.csv" if storage == "csv" else f"trial_{k + 1:03d}"
-        truths.append(TrialTruth(file, p.group, p.obstacle, true_speed, logged, lead,
+        truths.append(TrialTruth(file, p.group, p.maneuver, p.obstacle, true_speed, logged, lead,
                                  noise_seed))
-        cfg = {"speed": true_speed, "lead_time": LEAD_TIME, "after_contact": AFTER_CONTACT,
-               "dt": FIELD_DT,
-               "logger": {"start": LEAD_TIME - lead, "seed": noise_seed}}
-        cases.append(maneuvers.case("field_trial", cfg, params=true_params,  # type: ignore[arg-type]
-                                    terrain=maneuvers.obstacle(p.obstacle, 0.0)))
-        specs.append(TrialSpec(file=file, maneuver="traverse", obstacle=p.obstacle,
-                               approach_speed=round(logged, 3), speed_source="timing_gates",
-                               group=p.group))
+        cfg: dict[str, Any] = {"speed": true_speed, "dt": FIELD_DT,
+                               "logger": {"start": LEAD_TIME - lead, "seed": noise_seed}}
+        if p.maneuver == "traverse":
+            cfg.update(lead_time=LEAD_TIME, after_contact=AFTER_CONTACT)
+            terrain = maneuvers.obstacle(p.obstacle, 0.0)  # type: ignore[arg-type]
+        else:
+            # The maneuver starts LEAD_TIME after placement, as a traverse's contact does.
+            kind = "brake" if p.maneuver == "braking" else "turn"
+            cfg.update(duration=LEAD_TIME + FLAT_RUN, drive={"kind": kind, "at": LEAD_TIME})
+            terrain = maneuvers.flat()
+        cases.append(maneuvers.case("field_trial", cfg, params=true_params, terrain=terrain))
+        specs.append(TrialSpec(
+            file=file, maneuver=p.maneuver, obstacle=p.obstacle,
+            approach_speed=round(logged, 3), speed_source="timing_gates", group=p.group,
+            command=CommandSpec(drive="speed") if p.maneuver == "turning" else None))
     results = maneuvers.run_batch(cases, threads)
     rate = float(robot["accelerometer.sample_rate_hz"])
     trials = []
-    for spec, res in zip(specs, results, strict=True):
+    for spec, truth, res in zip(specs, truths, results, strict=True):
         if isinstance(res, BaseException):
             raise RuntimeError(f"the twin's trial {spec.file} failed: {res}") from res
+        n = _log_samples(spec.maneuver, res, nz, rate)
         # The logger's own clock: sample k at k / rate from its start.
-        n = min(len(res.t), int(nz.record_length * rate))
         t = np.arange(n) / rate
         accel = np.column_stack([res.ax, res.ay, res.az])[:n]
         t, accel = apply_faults(t, accel, faults)
-        trials.append(Trial.from_arrays(spec, t, accel))
-    ros = RosSpec(imu=IMU_TOPIC, stamps="header") if storage == "rosbag2" else None
+        command = None
+        if spec.command is not None:
+            # The commands are logged on the logger's clock with the samples.
+            speed_cmd = np.full(n, round(truth.true_speed, 2))
+            command = CommandLog("speed", Series.of(t, speed_cmd, "speed_cmd"),
+                                 Series.of(t, res.steer[:n], "steering"))
+        trials.append(Trial.from_arrays(spec, t, accel, command=command))
+    commands = any(s.command is not None for s in specs)
+    ros = None
+    if storage == "rosbag2":
+        topics = ({c.name: TopicSpec(DRIVE_TOPIC) for c in COMMAND_CHANNELS} if commands
+                  else {})
+        ros = RosSpec(imu=IMU_TOPIC, stamps="header", topics=topics)
     dataset = Dataset(format=FORMAT_ID, robot={}, sensor=sensor_spec(Params.defaults()),
-                      channels=CHANNELS, trials=tuple(specs), ros=ros)
+                      channels=CHANNELS + (COMMAND_CHANNELS if commands else ()),
+                      trials=tuple(specs), ros=ros)
     write_dataset(out, dataset, trials,
                   bag_storage="sqlite3")  # the CSV/rosbag2 choice is the trial file names
     return Truth(seed, experiment, list(effects), list(faults), drawn, nz, truths)

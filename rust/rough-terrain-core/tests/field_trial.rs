@@ -6,8 +6,8 @@ use std::sync::Arc;
 
 use rough_terrain_core::batch::{run_batch, run_case, Case, CaseResult, ManeuverSpec, TerrainSpec};
 use rough_terrain_core::maneuvers::{
-    field_trial, obstacle_terrain, CommandSeries, FieldTrialConfig, FieldTrialResult, LoggerConfig,
-    ObstacleKind, TrialDrive,
+    braking, field_trial, obstacle_terrain, turning, BrakingConfig, CommandSeries,
+    FieldTrialConfig, FieldTrialResult, LoggerConfig, ObstacleKind, TrialDrive, TurningConfig,
 };
 use rough_terrain_core::params::{ObstacleParams, RobotParams};
 use rough_terrain_core::terrain::Terrain;
@@ -134,6 +134,92 @@ fn free_driving_replays_the_logged_commands_with_a_zero_order_hold() {
     assert!(r.ay[at(0.9)] > 1.0, "{}", r.ay[at(0.9)]);
 }
 
+/// A quiet logger with the gyro, for comparing a field trial with its maneuver.
+fn ideal_logger() -> LoggerConfig {
+    LoggerConfig {
+        gyro: true,
+        noise: false,
+        quantisation: false,
+        saturation: false,
+        ..LoggerConfig::default()
+    }
+}
+
+#[test]
+fn a_braked_trial_stops_as_the_braking_maneuver_does() {
+    let p = RobotParams::default();
+    let flat = Arc::new(Terrain::flat());
+    let at = 0.6;
+    let cfg = FieldTrialConfig {
+        speed: 4.0,
+        duration: 3.0,
+        drive: TrialDrive::Brake { at },
+        logger: ideal_logger(),
+        ..FieldTrialConfig::default()
+    };
+    let r = run(&p, flat.clone(), &cfg);
+    let stop = r.events.stop.expect("stopped") - at;
+    let reference = braking(&p, Effects::default(), flat, &BrakingConfig::default()).unwrap();
+    // Same stop within 2 % (a placement at speed against a run-up; the midpoint rule at
+    // 0.25 ms against the braking maneuver's step).
+    assert!(
+        (stop / reference.stopping_time - 1.0).abs() < 0.02,
+        "{stop} against {}",
+        reference.stopping_time
+    );
+    assert!(r.steer.is_empty() && r.events.front_touch.is_none());
+    // Decelerating between brake and stop: the accelerometer reads a negative ax of about the
+    // mean deceleration; at rest again it reads gravity alone.
+    let mean_ax = |t0: f64, t1: f64| {
+        let v: Vec<f64> =
+            r.t.iter()
+                .zip(&r.ax)
+                .filter(|(t, _)| (t0..t1).contains(*t))
+                .map(|(_, a)| *a)
+                .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let decel = 4.0 / reference.stopping_time;
+    let braking_ax = mean_ax(at + 0.1, at + stop - 0.1);
+    assert!((braking_ax + decel).abs() < 0.2 * decel, "{braking_ax}");
+    assert!(mean_ax(at - 0.3, at).abs() < 0.1);
+    assert!(mean_ax(at + stop + 0.4, 3.0).abs() < 0.1);
+}
+
+#[test]
+fn a_field_turn_turns_as_the_turning_maneuver_does() {
+    let p = RobotParams::default();
+    let flat = Arc::new(Terrain::flat());
+    let at = 0.5;
+    let cfg = FieldTrialConfig {
+        speed: 4.0,
+        duration: 2.4,
+        drive: TrialDrive::Turn {
+            at,
+            theta_max: TurningConfig::default().theta_max,
+            rise_time: TurningConfig::default().rise_time,
+            hold_time: TurningConfig::default().hold_time,
+        },
+        logger: ideal_logger(),
+        ..FieldTrialConfig::default()
+    };
+    let r = run(&p, flat.clone(), &cfg);
+    let reference = turning(&p, Effects::default(), flat, &TurningConfig::default()).unwrap();
+    // The yaw rate integrated over the log: the heading change of the maneuver within 2 %.
+    let yaw: f64 = r.gz.iter().sum::<f64>() * (r.t[1] - r.t[0]);
+    assert!(
+        (yaw / reference.heading_change - 1.0).abs() < 0.02,
+        "{yaw} against {}",
+        reference.heading_change
+    );
+    // The steer command is logged per sample: zero before the step, the peak in the hold.
+    assert_eq!(r.steer.len(), r.t.len());
+    let at_time = |t: f64| r.steer[r.t.iter().position(|s| *s >= t).unwrap()];
+    assert_eq!(at_time(at - 0.05), 0.0);
+    assert!((at_time(at + 0.8) - 0.07).abs() < 1e-12);
+    assert!(r.events.stop.is_none());
+}
+
 #[test]
 fn bad_trial_settings_name_the_field() {
     let t = bump();
@@ -184,6 +270,25 @@ fn bad_trial_settings_name_the_field() {
             },
             "drive.throttle.value[0]",
         ),
+        (
+            FieldTrialConfig {
+                drive: TrialDrive::Brake { at: -0.1 },
+                ..FieldTrialConfig::default()
+            },
+            "drive.at",
+        ),
+        (
+            FieldTrialConfig {
+                drive: TrialDrive::Turn {
+                    at: 0.5,
+                    theta_max: f64::NAN,
+                    rise_time: 0.2,
+                    hold_time: 1.0,
+                },
+                ..FieldTrialConfig::default()
+            },
+            "drive.theta_max",
+        ),
     ] {
         let err = field_trial(&p, Effects::default(), t.clone(), &cfg).unwrap_err();
         assert!(err.to_string().contains(field), "{field}: {err}");
@@ -199,6 +304,22 @@ fn bad_trial_settings_name_the_field() {
     tree["maneuver"]["config"]["lead"] = serde_json::json!(1.0);
     let err = rough_terrain_core::error::parse_json::<Case>("case", &tree.to_string()).unwrap_err();
     assert!(err.to_string().contains("lead"), "{err}");
+    // A turn given only its start takes the turning maneuver's command.
+    tree["maneuver"]["config"] = serde_json::json!({"drive": {"kind": "turn", "at": 0.4}});
+    let case: Case = rough_terrain_core::error::parse_json("case", &tree.to_string()).unwrap();
+    let ManeuverSpec::FieldTrial(cfg) = case.maneuver else {
+        panic!("a field trial")
+    };
+    let turn = TurningConfig::default();
+    assert_eq!(
+        cfg.drive,
+        TrialDrive::Turn {
+            at: 0.4,
+            theta_max: turn.theta_max,
+            rise_time: turn.rise_time,
+            hold_time: turn.hold_time
+        }
+    );
 }
 
 #[test]

@@ -73,6 +73,7 @@ pub(crate) fn result_dict<'py>(py: Python<'py>, r: CaseResult) -> PyResult<Bound
                 ("gx", f.gx),
                 ("gy", f.gy),
                 ("gz", f.gz),
+                ("steer", f.steer),
             ] {
                 d.set_item(name, col.into_pyarray(py))?;
             }
@@ -84,6 +85,7 @@ pub(crate) fn result_dict<'py>(py: Python<'py>, r: CaseResult) -> PyResult<Bound
                 ("rear_touch", ev.rear_touch),
                 ("rear_leave", ev.rear_leave),
                 ("landing", ev.landing),
+                ("stop", ev.stop),
             ] {
                 e.set_item(name, v)?;
             }

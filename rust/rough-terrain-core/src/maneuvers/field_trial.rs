@@ -1,7 +1,7 @@
 //! A field trial as a real robot's log records it, for holding logs against the simulation
 //! (the sim-to-real diagnosis): the robot is placed at the approach speed a lead time before
-//! the obstacle (or anywhere on flat ground, for free driving), driven under its drive law or
-//! a logged command series, and logged by the accelerometer chain (and optionally a gyro) of a
+//! the obstacle (or anywhere on flat ground, for free driving), driven under its drive law, a
+//! logged command series, or the thesis's emergency stop or turn, and logged by the accelerometer chain (and optionally a gyro) of a
 //! logger that starts at its own time.
 //!
 //! Against [`super::traverse`]: no run-up from rest (the placement is at speed, and the lead
@@ -17,7 +17,7 @@
 //! [`crate::terrain::Surface::on_obstacle`]), leave it (the step after the last such step),
 //! the rear wheels touch and leave it likewise, and landing: the first step after the rear
 //! wheels leave with all four wheels on the ground off the obstacle. An event that does not
-//! happen before the run ends is `None`.
+//! happen before the run ends is `None`. A braked trial's stop is found after each step.
 //!
 //! # Cost
 //! One trial is one simulator run at the traverse's 0.25 ms step, with nothing allocated in
@@ -30,9 +30,11 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use super::braking::ForwardStop;
 use super::history::History;
 use super::traverse::TRAVERSE_DT;
-use crate::actuators::DriveCommand;
+use super::TurningConfig;
+use crate::actuators::{step_steer_command, DriveCommand};
 use crate::error::{check_finite, check_non_negative, check_positive, Result, SimError};
 use crate::params::{RobotParams, GRAVITY};
 use crate::sensors::{Accelerometer, AccelerometerConfig};
@@ -115,7 +117,48 @@ pub enum TrialDrive {
         #[serde(default)]
         steer: Option<CommandSeries>,
     },
+    /// The emergency stop of section 4.2.1: the speed hold until `at`, s after placement, then
+    /// both rear wheels locked ([`DriveCommand::LockRear`]) to the end of the run.
+    Brake {
+        /// Brake application, s after placement.
+        at: f64,
+    },
+    /// The turn of section 4.2.2: the speed hold, and from `at`, s after placement, the cubic
+    /// steer step of [`TurningConfig`] (its defaults for the fields not given).
+    Turn {
+        /// Start of the steer step, s after placement.
+        at: f64,
+        /// Peak steer angle, rad (positive: left).
+        #[serde(default = "turn_defaults::theta_max")]
+        theta_max: f64,
+        /// Rise (and fall) time, s.
+        #[serde(default = "turn_defaults::rise_time")]
+        rise_time: f64,
+        /// Hold time at the peak, s.
+        #[serde(default = "turn_defaults::hold_time")]
+        hold_time: f64,
+    },
 }
+
+/// [`TrialDrive::Turn`]'s defaults: the turning maneuver's, so that a field turn is the
+/// thesis's turn unless told otherwise.
+mod turn_defaults {
+    use super::TurningConfig;
+
+    pub fn theta_max() -> f64 {
+        TurningConfig::default().theta_max
+    }
+    pub fn rise_time() -> f64 {
+        TurningConfig::default().rise_time
+    }
+    pub fn hold_time() -> f64 {
+        TurningConfig::default().hold_time
+    }
+}
+
+/// The forward speed below which a braked field trial has stopped, m/s (the braking
+/// maneuver's default [`super::BrakingConfig::stop_speed`]).
+const STOP_SPEED: f64 = 0.01;
 
 /// The logger of a field trial.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -245,6 +288,21 @@ impl FieldTrialConfig {
                 s.validate("drive.steer", None)?;
             }
         }
+        match self.drive {
+            TrialDrive::Brake { at } => check_non_negative("drive.at", at)?,
+            TrialDrive::Turn {
+                at,
+                theta_max,
+                rise_time,
+                hold_time,
+            } => {
+                check_non_negative("drive.at", at)?;
+                check_finite("drive.theta_max", theta_max)?;
+                check_non_negative("drive.rise_time", rise_time)?;
+                check_non_negative("drive.hold_time", hold_time)?;
+            }
+            _ => {}
+        }
         Ok(())
     }
 }
@@ -262,6 +320,9 @@ pub struct TrialEvents {
     pub rear_leave: Option<f64>,
     /// All four wheels back on the ground.
     pub landing: Option<f64>,
+    /// A braked trial's stop: the end of the forward motion after the brakes lock, as the
+    /// braking maneuver ends a stop ([`ForwardStop`], below 0.01 m/s).
+    pub stop: Option<f64>,
 }
 
 /// Outcome of one field trial.
@@ -281,8 +342,11 @@ pub struct FieldTrialResult {
     pub gy: Vec<f64>,
     /// See `gx`.
     pub gz: Vec<f64>,
-    /// Ideal event times (all `None` for free driving).
+    /// Ideal event times (the crossing's `None` for free driving).
     pub events: TrialEvents,
+    /// The steer command in force at each sample, rad (empty unless the drive steers: a
+    /// replayed `steer` series or a turn), for writing the trial's command log.
+    pub steer: Vec<f64>,
     /// Forward speed at the front wheels' first touch, m/s.
     pub contact_speed: Option<f64>,
     /// Mean forward speed over the last 0.5 s before the first touch (or since placement if
@@ -359,16 +423,27 @@ pub fn field_trial(
     sim.place(x, y, yaw, cfg.speed)?;
 
     let (mut throttle, mut target, mut steer) = (None, None, None);
-    if let TrialDrive::Replay {
-        throttle: th,
-        target_speed,
-        steer: st,
-    } = &cfg.drive
-    {
-        throttle = th.as_ref();
-        target = target_speed.as_ref();
-        steer = st.as_ref();
+    let (mut brake_at, mut turn) = (None, None);
+    match &cfg.drive {
+        TrialDrive::Replay {
+            throttle: th,
+            target_speed,
+            steer: st,
+        } => {
+            throttle = th.as_ref();
+            target = target_speed.as_ref();
+            steer = st.as_ref();
+        }
+        TrialDrive::Brake { at } => brake_at = Some(*at),
+        &TrialDrive::Turn {
+            at,
+            theta_max,
+            rise_time,
+            hold_time,
+        } => turn = Some((at, theta_max, rise_time, hold_time)),
+        TrialDrive::SpeedHold => {}
     }
+    let steers = steer.is_some() || turn.is_some();
     let hold = DriveCommand::SpeedControl { v_des: cfg.speed };
     sim.set_drive(hold)?;
 
@@ -408,6 +483,7 @@ pub fn field_trial(
         gy: Vec::with_capacity(with_gyro(n_samples)),
         gz: Vec::with_capacity(with_gyro(n_samples)),
         events: TrialEvents::default(),
+        steer: Vec::with_capacity(if steers { n_samples } else { 0 }),
         contact_speed: None,
         approach_speed: None,
         end_time: 0.0,
@@ -422,6 +498,8 @@ pub fn field_trial(
     let (mut k_throttle, mut k_target, mut k_steer) = (0, 0, 0);
     let mut gyro_prev = [0.0; 3];
     let mut end = end_limit;
+    let mut stopping: Option<ForwardStop> = None;
+    let mut steer_now = 0.0;
     loop {
         let t = sim.time();
         if t >= end - 0.5 * cfg.dt {
@@ -435,7 +513,15 @@ pub fn field_trial(
             })?;
         }
         if let Some(s) = steer {
-            sim.set_steer(s.at(t, &mut k_steer))?;
+            steer_now = s.at(t, &mut k_steer);
+            sim.set_steer(steer_now)?;
+        } else if let Some((at, theta_max, rise, hold)) = turn {
+            steer_now = step_steer_command(t, theta_max, at, rise, hold);
+            sim.set_steer(steer_now)?;
+        }
+        if brake_at.is_some_and(|at| t >= at - 0.5 * cfg.dt) && stopping.is_none() {
+            stopping = Some(ForwardStop::at(&sim));
+            sim.set_drive(DriveCommand::LockRear)?;
         }
         if cfg.record_every > 0 && sim.steps() % cfg.record_every as u64 == 0 {
             out.history.record(&sim);
@@ -473,6 +559,9 @@ pub fn field_trial(
             out.ax.push(s.specific_force[0]);
             out.ay.push(s.specific_force[1]);
             out.az.push(s.specific_force[2]);
+            if steers {
+                out.steer.push(steer_now);
+            }
             if lg.gyro {
                 // The rate at the sample instant, linear over the step as the chain's is.
                 let alpha = (1.0 - (sim.time() - s.time) / cfg.dt).clamp(0.0, 1.0);
@@ -489,6 +578,11 @@ pub fn field_trial(
             }
         }
         gyro_prev = gyro_now;
+        if let Some(stop) = &stopping {
+            if out.events.stop.is_none() && stop.reached(&sim, STOP_SPEED) {
+                out.events.stop = Some(sim.time());
+            }
+        }
         let q = sim.orientation();
         if (q * nalgebra::Vector3::z()).z < 0.0 {
             out.rolled_over = true;
