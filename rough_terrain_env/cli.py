@@ -24,6 +24,7 @@ from rough_terrain_env.commands import (
     predict,
     reproduce,
     robustness,
+    scorecard,
     sobol,
     uncertainty,
     validate,
@@ -31,8 +32,8 @@ from rough_terrain_env.commands import (
 
 #: Modules providing subcommands, each with ``register(subparsers) -> None`` that sets
 #: ``func`` on its parser to a callable taking the parsed namespace and returning an exit code.
-COMMANDS = (validate, bench, reproduce, sobol, uncertainty, predict, benchmark, robustness,
-            field_check, field_twin, diagnose)
+COMMANDS = (validate, bench, reproduce, scorecard, sobol, uncertainty, predict, benchmark,
+            robustness, field_check, field_twin, diagnose)
 
 
 class _Parser(argparse.ArgumentParser):

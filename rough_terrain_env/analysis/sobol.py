@@ -122,9 +122,20 @@ class SobolResult:
         }
 
 
-def problem(factors: Sequence[FactorInfo], range_: float = _core.SOBOL_RANGE) -> dict[str, Any]:
-    """SALib problem: each factor uniform over nominal·(1 ± range/2)."""
-    bounds = [[f.nominal * (1 - range_ / 2), f.nominal * (1 + range_ / 2)] for f in factors]
+def problem(factors: Sequence[FactorInfo],
+            range_: float | Mapping[str, float] = _core.SOBOL_RANGE) -> dict[str, Any]:
+    """SALib problem: each factor uniform over nominal·(1 ± range/2); ``range_`` is one width
+    for all, or widths by factor name (the others at the thesis's 20 %)."""
+    def width(name: str) -> float:
+        if isinstance(range_, Mapping):
+            return float(range_.get(name, _core.SOBOL_RANGE))
+        return float(range_)
+    unknown = sorted(set(range_) - {f.name for f in factors}) if isinstance(range_, Mapping) \
+        else []
+    if unknown:
+        raise ValueError(f"factor ranges name unknown factors {unknown}")
+    bounds = [[f.nominal * (1 - width(f.name) / 2), f.nominal * (1 + width(f.name) / 2)]
+              for f in factors]
     for f, (lo, hi) in zip(factors, bounds, strict=True):
         if not (f.contains(lo) and f.contains(hi)):
             raise ValueError(f"factor {f.name}: range [{lo}, {hi}] leaves its physical domain")
@@ -136,9 +147,29 @@ def _check_n(n: int) -> None:
         raise ValueError(f"n must be >= 2, got {n}")
 
 
-def sample(prob: dict[str, Any], n: int, seed: int) -> np.ndarray:
-    """Saltelli's matrix (``n (k + 2)`` rows) for first and total indices."""
+Sampler = Literal["sobol", "random"]
+
+
+def sample(prob: dict[str, Any], n: int, seed: int, sampler: Sampler = "sobol") -> np.ndarray:
+    """Saltelli's matrix (``n (k + 2)`` rows) for first and total indices: from scrambled
+    Sobol' points (SALib), or with ``sampler="random"`` from independent uniform matrices A and
+    B (plain Monte Carlo, as the thesis's estimates were), in SALib's row layout."""
     _check_n(n)
+    if sampler == "random":
+        k = prob["num_vars"]
+        bounds = np.asarray(prob["bounds"], dtype=float)
+        rng = np.random.default_rng([seed, 5])
+        a, b = rng.random((n, k)), rng.random((n, k))
+        rows = np.empty((n, k + 2, k))
+        rows[:, 0], rows[:, -1] = a, b
+        for i in range(k):
+            rows[:, 1 + i] = a
+            rows[:, 1 + i, i] = b[:, i]
+        unit = rows.reshape(n * (k + 2), k)
+        out: np.ndarray = bounds[:, 0] + unit * (bounds[:, 1] - bounds[:, 0])
+        return out
+    if sampler != "sobol":
+        raise ValueError(f"sampler must be sobol or random, got {sampler!r}")
     with warnings.catch_warnings():
         # A base size that is not a power of two only loosens the Sobol' points' balance.
         warnings.filterwarnings("ignore", message=".*balance properties.*")
@@ -318,9 +349,11 @@ class ConvergenceResult:
 
 def convergence(sizes: Sequence[int] = (32, 64, 128, 256, 512, 1024, 2048, 4096), *,
                 repeats: int = 100, seed: int = 0, model: Literal["exact", "thesis"] = "exact",
-                speed: float = 4.0, params: Params | None = None) -> ConvergenceResult:
+                speed: float = 4.0, params: Params | None = None,
+                sampler: Sampler = "sobol") -> ConvergenceResult:
     """Figure 4.6: the closed-form check run ``repeats`` times at each base size (independent
-    scramblings), against the quadrature values."""
+    scramblings, or independent Monte Carlo draws with ``sampler="random"``), against the
+    quadrature values."""
     if repeats < 1:
         raise ValueError(f"repeats must be >= 1, got {repeats}")
     start = time.perf_counter()
@@ -331,7 +364,7 @@ def convergence(sizes: Sequence[int] = (32, 64, 128, 256, 512, 1024, 2048, 4096)
     for a, n in enumerate(sizes):
         for r in range(repeats):
             s = seed + 1000 * a + r
-            x = sample(prob, n, s)
+            x = sample(prob, n, s, sampler)
             y = fast_closed_form(x, model=model, speed=speed, params=params)
             # The bootstrap is not needed here: the spread over repeats is the point.
             idx = analyze(prob, y, s, resamples=2)
@@ -364,7 +397,10 @@ def maneuver_study(maneuver: Literal["braking", "turning"], n: int = 1024, *, se
                    terrain: TerrainMode = "random", terrain_seed: int = 0,
                    terrain_runs: int = 0, speed: float = 4.0, params: Params | None = None,
                    factors: Sequence[str] | None = None, conf_level: float = 0.95,
-                   effects: Mapping[str, bool] | None = None, **engine: Any) -> SobolResult:
+                   effects: Mapping[str, bool] | None = None,
+                   terrain_settings: Mapping[str, Any] | None = None,
+                   factor_range: float | Mapping[str, float] = _core.SOBOL_RANGE,
+                   **engine: Any) -> SobolResult:
     """Section 4.3.3: total (and first-order) indices of the Table 4.1 factors for braking
     (stopping distance) or turning (eq. 4.1 path error) on fractal terrain.
 
@@ -378,6 +414,10 @@ def maneuver_study(maneuver: Literal["braking", "turning"], n: int = 1024, *, se
         terrain_runs: If > 0, also run the nominal robot on that many realisations and report
             ``terrain_share``: their variance over the study's output variance.
         effects: Model effects switched by name (``{"combined_slip": False}``).
+        terrain_settings: The study terrain's midpoint-displacement settings to change
+            (``iterations``, ``size``, ``amplitude``; default the core's ``STUDY_TERRAIN_*``).
+        factor_range: Width of each factor's uniform range over its nominal value (the
+            thesis's "20 % of the mean"), or widths by factor name.
         engine: Options of :func:`~rough_terrain_env.analysis.study_engine.evaluate`; with
             ``out_dir`` the study's batch and the terrain runs get subfolders of it.
     """
@@ -386,7 +426,7 @@ def maneuver_study(maneuver: Literal["braking", "turning"], n: int = 1024, *, se
     start = time.perf_counter()
     names = [f.name for f in factor_table()] if factors is None else list(factors)
     infos = _factors(names, params)
-    prob = problem(infos)
+    prob = problem(infos, factor_range)
     symbols = [f.symbol for f in infos]
     if terrain == "factor":
         prob = {"num_vars": prob["num_vars"] + 1, "names": [*prob["names"], TERRAIN_FACTOR],
@@ -396,7 +436,8 @@ def maneuver_study(maneuver: Literal["braking", "turning"], n: int = 1024, *, se
     k = len(names)
     seeds = terrain_seeds(x, terrain, seed=seed, terrain_seed=terrain_seed)
     build = ManeuverModel.braking if maneuver == "braking" else ManeuverModel.turning
-    m = build(factors=names, params=params, speed=speed, terrain="fractal", effects=effects)
+    m = build(factors=names, params=params, speed=speed, terrain="fractal", effects=effects,
+              terrain_settings=dict(terrain_settings or {}))
     base_dir = engine.pop("out_dir", None)
 
     def sub(tag: str) -> str | None:

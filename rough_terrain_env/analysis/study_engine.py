@@ -117,6 +117,14 @@ def nominal_path(speed: float = 4.0, params: Params | None = None,
     return np.asarray(raw["path_x"]), np.asarray(raw["path_y"])
 
 
+#: How D enters the study terrain's amplitude (an unstated assumption of the thesis): the
+#: midpoint pass whose noise width does not change with D. Pass 1, the default, is eq. 2.3 as
+#: written, with the study amplitude σ at the first pass: a rougher D adds roughness at every
+#: finer scale. With pass p the terrain at the nominal D is the same, and a row's D tilts the
+#: spectrum about the scale of pass p (σ·2^((p-1)(D_nominal - D)) at the first pass).
+PIVOT_PASS = 1
+
+
 @dataclass(frozen=True)
 class ManeuverModel:
     """What one row of a study means: which maneuver, which factors the columns hold, the base
@@ -131,7 +139,8 @@ class ManeuverModel:
         roughness: Nominal fractal dimension D (used when ``terrain_roughness`` is not a column).
         config_json: Maneuver settings (``BrakingConfig`` / ``TurningConfig`` JSON).
         terrain: ``"fractal"`` (midpoint displacement with the row's D and seed) or ``"flat"``.
-        terrain_json: Midpoint-displacement settings (iterations, size, amplitude, origin).
+        terrain_json: Midpoint-displacement settings (iterations, size, amplitude, origin,
+            and ``pivot_pass``: see :data:`PIVOT_PASS`).
         stiff: Near-rigid springs of section 4.3.2 (the closed-form check).
         nominal_x: Nominal path x for the turn's eq. 4.1 error.
         nominal_y: Nominal path y.
@@ -232,13 +241,17 @@ class ManeuverModel:
         applied = _core.apply_factors_json(self.params_json, self.roughness, list(self.factors),
                                            x, self.stiff)
         settings = json.loads(self.terrain_json)
+        pivot = int(settings.pop("pivot_pass", PIVOT_PASS))
         manoeuvre = json.dumps({"maneuver": self.maneuver, "config": json.loads(self.config_json)})
         out = []
         for (params_json, d), seed in zip(applied, seeds, strict=True):
             if self.terrain == "flat":
                 terrain = '{"kind":"flat"}'
             else:
-                terrain = json.dumps(maneuvers.fractal(d, int(seed), **settings))
+                # The noise of pass `pivot` is the nominal roughness's whatever the row's D.
+                scale = 2.0 ** ((pivot - 1) * (self.roughness - d))
+                row = {**settings, "amplitude": settings["amplitude"] * scale}
+                terrain = json.dumps(maneuvers.fractal(d, int(seed), **row))
             out.append(f'{{"params":{params_json},"effects":{self.effects_json},'
                        f'"terrain":{terrain},"maneuver":{manoeuvre}}}')
         return out

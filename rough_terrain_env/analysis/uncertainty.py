@@ -218,6 +218,7 @@ def study(maneuver: Literal["braking", "turning"], *, levels: Sequence[float] = 
           n: int = 1000, seed: int = 0, terrain_runs: int = 0, decompose: bool = False,
           terrain_seed: int = 0, speed: float = 4.0, params: Params | None = None,
           fit: Fit | None = None, effects: Mapping[str, bool] | None = None,
+          terrain_settings: Mapping[str, Any] | None = None,
           **engine: Any) -> UncertaintyResult:
     """Section 4.4: ``n`` runs at each level of ``levels``.
 
@@ -228,6 +229,8 @@ def study(maneuver: Literal["braking", "turning"], *, levels: Sequence[float] = 
             parameters-only spread; doubles the runs).
         fit: ``"normal"`` or ``"beta"`` (default: normal for braking, beta for turning).
         effects: Model effects switched by name (``{"combined_slip": False}``).
+        terrain_settings: The study terrain's midpoint-displacement settings to change
+            (``iterations``, ``size``, ``amplitude``; default the core's ``STUDY_TERRAIN_*``).
         engine: Options of :func:`~rough_terrain_env.analysis.study_engine.evaluate`; with
             ``out_dir`` each batch gets its own subfolder.
     """
@@ -243,7 +246,8 @@ def study(maneuver: Literal["braking", "turning"], *, levels: Sequence[float] = 
     start = time.perf_counter()
     infos = factor_table(params)
     build = ManeuverModel.braking if maneuver == "braking" else ManeuverModel.turning
-    model = build(factors=[f.name for f in infos], params=params, speed=speed, effects=effects)
+    model = build(factors=[f.name for f in infos], params=params, speed=speed, effects=effects,
+                  terrain_settings=dict(terrain_settings or {}))
     rng = np.random.default_rng([seed, 4, 4])
     base_dir = engine.pop("out_dir", None)
 

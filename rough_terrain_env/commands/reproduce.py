@@ -90,9 +90,9 @@ MANIFEST_FORMAT = "rough-terrain-reproduce/1"
 RAMP_SEQUENCE = "fig_3_13_ramp.png"
 
 Study = Literal["validation", "closed-form", "sobol-check", "sobol", "uncertainty",
-                "braking-gap", "predict", "diagnosis"]
+                "braking-gap", "scorecard", "predict", "diagnosis"]
 STUDIES: tuple[Study, ...] = ("validation", "closed-form", "sobol-check", "sobol",
-                              "uncertainty", "braking-gap", "predict", "diagnosis")
+                              "uncertainty", "braking-gap", "scorecard", "predict", "diagnosis")
 
 
 #: Prefix of the diagnosis's figures under ``figures/``.
@@ -141,6 +141,7 @@ def planned_outputs(study: Study) -> tuple[list[str], list[str], list[str]]:
                                  "fig_4_12_turn_paths.png"],
                                 ["uncertainty_braking", "uncertainty_turning"]),
         "braking-gap": lambda: (["braking_gap.json"], [], ["braking_gap_0", "braking_gap_1"]),
+        "scorecard": lambda: (["scorecard.json"], [], []),
         "predict": lambda: (["prediction.json"], ["prediction_bands.png"], []),
         "diagnosis": lambda: (["diagnosis.json"], [DIAGNOSIS_PREFIX + f for f in
                                                    _diagnosis_figures()], []),
@@ -523,6 +524,29 @@ def _braking_gap(rep: _Report, sizes: Sizes) -> None:
     rep.time("braking gap", start)
 
 
+def _scorecard(rep: _Report, sizes: Sizes) -> None:
+    """Every headline finding against the thesis, and the cause of each departure."""
+    from rough_terrain_env.analysis import scorecard
+
+    start = time.perf_counter()
+    card = scorecard.scorecard(scorecard.Sizes(sobol_n=sizes.sobol_n,
+                                               band_n=sizes.uncertainty_n,
+                                               convergence_repeats=sizes.convergence_repeats),
+                               threads=rep.engine["threads"])
+    rep.write_json("scorecard.json", card.to_dict())
+    d = card.to_dict()
+    rep.add("## Scorecard: the thesis's findings", "",
+            f"Each headline finding with the thesis's statement, this project's value on the "
+            f"same design and a verdict; each departure rerun with every unstated assumption "
+            f"switched alone (`rough-terrain scorecard`; Sobol n = {card.sizes.sobol_n}, "
+            f"{card.sizes.band_n} runs per band). {d['reproduced']} of {len(card.findings)} "
+            f"findings reproduced on the defaults; preset `{card.preset}` "
+            f"({', '.join(scorecard.PRESETS[card.preset])}) reproduces "
+            f"{d['preset_reproduced']} of the {sum(f.preset is not None for f in card.findings)}"
+            f" it changes.", "", card.markdown())
+    rep.time("scorecard", start)
+
+
 def _prediction(rep: _Report, sizes: Sizes) -> None:
     from rough_terrain_env.analysis import figures, outcome_bands
 
@@ -641,7 +665,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     steps: dict[Study, Callable[[_Report, Sizes], None]] = {
         "validation": _validation, "closed-form": lambda r, s: _closed_form_rows(r),
         "sobol-check": _sobol_check, "sobol": _sobol_maneuvers, "uncertainty": _uncertainty,
-        "braking-gap": _braking_gap, "predict": _prediction, "diagnosis": _diagnosis}
+        "braking-gap": _braking_gap, "scorecard": _scorecard, "predict": _prediction,
+        "diagnosis": _diagnosis}
     for name in chosen:
         steps[name](rep, sizes)
         if not args.quiet:

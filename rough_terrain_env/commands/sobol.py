@@ -59,15 +59,29 @@ def _effect(text: str) -> tuple[str, bool]:
 
 def add_effect_arguments(parser: argparse.ArgumentParser) -> None:
     """``--effect NAME=on|off``, repeatable: the core's switchable effects (``Effects`` in
-    ``vehicle/model.rs``), for sim-to-real studies."""
+    ``vehicle/model.rs``), for sim-to-real studies; and ``--preset NAME``, a named set of the
+    thesis's unstated assumptions (``rough_terrain_env.analysis.scorecard.PRESETS``)."""
     parser.add_argument("--effect", type=_effect, action="append", default=[],
                         metavar="NAME=on|off",
                         help="switch a model effect, e.g. combined_slip=off (repeatable)")
+    from rough_terrain_env.analysis.scorecard import PRESETS
+
+    parser.add_argument("--preset", choices=tuple(PRESETS), default=None,
+                        help="thesis: the set of unstated assumptions closest to the thesis's "
+                        "findings (see docs/validation.md's scorecard); --effect overrides it")
 
 
-def effects_option(args: argparse.Namespace) -> dict[str, bool]:
-    """The ``--effect`` switches as a dict."""
-    return dict(args.effect)
+def study_options(args: argparse.Namespace, *, ranges: bool) -> dict[str, Any]:
+    """``effects`` (``--effect`` over the preset's), and the preset's ``terrain_settings``
+    and, with ``ranges`` (a Sobol study), ``factor_range``."""
+    options: dict[str, Any] = {"effects": {}}
+    if args.preset is not None:
+        from rough_terrain_env.analysis import scorecard
+
+        switch = scorecard.preset(args.preset)
+        options = switch.sobol_options() if ranges else switch.uncertainty_options()
+    options["effects"] = {**options["effects"], **dict(args.effect)}
+    return options
 
 
 def _print(result: dict[str, Any]) -> None:
@@ -93,6 +107,9 @@ def print_resume(result: dict[str, Any]) -> None:
 def _sobol(args: argparse.Namespace) -> int:
     if args.model in ("closed-form", "stiff") and args.maneuver != "braking":
         raise ValueError(f"--model {args.model} exists for --maneuver braking only")
+    if args.model != "simulation" and (args.preset or args.effect):
+        raise ValueError(f"--preset and --effect change the simulation on fractal terrain; "
+                         f"--model {args.model} has neither")
     outputs = Outputs("sobol", args.force)
     outputs.file("--json", args.json)
     outputs.figure("--figure", args.figure)
@@ -107,7 +124,8 @@ def _sobol(args: argparse.Namespace) -> int:
     else:
         r = sobol.maneuver_study(args.maneuver, args.n, seed=args.seed, terrain=args.terrain,
                                  terrain_seed=args.terrain_seed, terrain_runs=args.terrain_runs,
-                                 speed=args.speed, effects=effects_option(args), **engine)
+                                 speed=args.speed, **study_options(args, ranges=True),
+                                 **engine)
     result = r.to_dict()
     if args.json:
         write_json(args.json, result)

@@ -22,9 +22,9 @@ from rough_terrain_env.commands._output import (
 from rough_terrain_env.commands.sobol import (
     add_effect_arguments,
     add_engine_arguments,
-    effects_option,
     engine_options,
     print_resume,
+    study_options,
 )
 
 
@@ -72,7 +72,7 @@ def _uncertainty(args: argparse.Namespace) -> int:
     r = uncertainty.study(args.maneuver, levels=args.levels or uncertainty.LEVELS, n=args.n,
                           seed=args.seed,
                           terrain_runs=args.terrain_runs, decompose=args.decompose,
-                          speed=args.speed, effects=effects_option(args), **engine)
+                          speed=args.speed, **study_options(args, ranges=False), **engine)
     result = r.to_dict()
     if args.json:
         write_json(args.json, result)

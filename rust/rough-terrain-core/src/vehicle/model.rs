@@ -51,6 +51,11 @@ pub struct Effects {
     /// RBY1 = 0 make B_xα = B_yκ = 0, so G = cos 0 / cos 0 exactly; the κ-induced side force
     /// S_Vyκ stays): a locked tire keeps its full lateral grip, as in a pure-slip tire model.
     pub combined_slip: bool,
+    /// `tire.friction` scales the Magic Formula's peaks only (LMUX, LMUY), as MF-Tyre's
+    /// friction factors do. Off, it scales the slip stiffnesses too (LKX, LKY times μ): a
+    /// slipperier ground gives proportionally less force at every slip, the reading of
+    /// "friction" in which it matters well below the grip limit.
+    pub friction_peak_only: bool,
 }
 
 impl Default for Effects {
@@ -62,20 +67,28 @@ impl Default for Effects {
             transient_slip: true,
             chassis_contact: true,
             combined_slip: true,
+            friction_peak_only: true,
         }
     }
 }
 
 /// The robot's tire ([`MagicFormula::for_robot`]), without its combined-slip weights when
-/// that effect is off.
+/// that effect is off, with its slip stiffnesses scaled by μ when `friction_peak_only` is.
 fn robot_tire(p: &RobotParams, effects: Effects) -> Result<MagicFormula> {
     let tire = MagicFormula::for_robot(p)?;
-    if effects.combined_slip {
+    if effects.combined_slip && effects.friction_peak_only {
         return Ok(tire);
     }
     let mut c = tire.coefficients().clone();
-    c.set("RBX1", 0.0)?;
-    c.set("RBY1", 0.0)?;
+    if !effects.combined_slip {
+        c.set("RBX1", 0.0)?;
+        c.set("RBY1", 0.0)?;
+    }
+    if !effects.friction_peak_only {
+        let mu = p.tire.friction;
+        c.set("LKX", c.lkx * mu)?;
+        c.set("LKY", c.lky * mu)?;
+    }
     MagicFormula::new(c)
 }
 
@@ -306,5 +319,50 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn friction_on_the_whole_curve_scales_the_slip_stiffness_and_keeps_the_peak() {
+        let whole = Effects {
+            friction_peak_only: false,
+            ..Effects::default()
+        };
+        // At μ = 1 the two readings are the same tire, bit for bit.
+        let p = RobotParams::default();
+        let (a, b) = (
+            VehicleModel::new(&p, Effects::default()).unwrap(),
+            VehicleModel::new(&p, whole).unwrap(),
+        );
+        let fz = a.tire.nominal_load();
+        assert_eq!(
+            a.tire.forces(fz, -0.05, 0.03, 0.0),
+            b.tire.forces(fz, -0.05, 0.03, 0.0)
+        );
+        let mut slippery = RobotParams::default();
+        slippery.tire.friction = 0.8;
+        let (peak, curve) = (
+            VehicleModel::new(&slippery, Effects::default()).unwrap(),
+            VehicleModel::new(&slippery, whole).unwrap(),
+        );
+        let (kx0, ky0) = peak.tire.slip_stiffness(fz, 0.0);
+        let (kx1, ky1) = curve.tire.slip_stiffness(fz, 0.0);
+        assert!((kx1 / kx0 - 0.8).abs() < 1e-12 && (ky1 / ky0 - 0.8).abs() < 1e-12);
+        // Well below the limit the force follows μ; the peaks are μ Fz in both readings.
+        let small = |m: &VehicleModel| m.tire.forces(fz, 0.0, 0.01, 0.0).fy;
+        let base = small(&a);
+        assert!(
+            (small(&curve) / base - 0.8).abs() < 0.01,
+            "{}",
+            small(&curve) / base
+        );
+        assert!(
+            (small(&peak) / base - 1.0).abs() < 0.05,
+            "{}",
+            small(&peak) / base
+        );
+        assert_eq!(
+            peak.tire.peak_friction(fz, 0.0),
+            curve.tire.peak_friction(fz, 0.0)
+        );
     }
 }
