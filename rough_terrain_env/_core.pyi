@@ -183,6 +183,9 @@ def run_up_snapshot_json(
     dt: float = ...,
     effects: str | None = None,
 ) -> str: ...
+def dtw_path_sums(
+    candidate: NDArray[np.float64], reference: NDArray[np.float64], band: int
+) -> tuple[float, float]: ...
 def braking_closed_form(cases: NDArray[np.float64], model: str) -> NDArray[np.float64]: ...
 def braking_closed_form_from_factors(
     params: str, names: list[str], x: NDArray[np.float64], v0: float, model: str

@@ -102,6 +102,8 @@ def best_shift(tau: FloatArray, x: FloatArray, model: Callable[[FloatArray], Flo
     """The shift d (s) that minimises sum over the samples of ``x`` (channels x n, at ``tau``)
     inside ``window`` of |x(tau) - model(tau + d)|², searched on a grid of ``step`` within
     +-``max_shift`` and refined by a parabola through the best point and its neighbours.
+    ``model`` maps an array of times of any shape to the channels at them (channels first),
+    so that the whole grid is evaluated in one call.
 
     This registers an event found by :func:`onset` to well under a sample: at an impact the
     filtered trace rises by tens of m/s² within a few milliseconds, so a threshold crossing in
@@ -114,7 +116,8 @@ def best_shift(tau: FloatArray, x: FloatArray, model: Callable[[FloatArray], Flo
     ts = tau[sel]
     xs = x[:, sel]
     shifts = np.arange(-max_shift, max_shift + 0.5 * step, step)
-    cost = np.array([float(np.sum((xs - model(ts + d)) ** 2)) for d in shifts])
+    grid = model(ts[None, :] + shifts[:, None])  # channels x shifts x samples
+    cost = np.sum((xs[:, None, :] - grid) ** 2, axis=(0, 2))
     j = int(np.argmin(cost))
     d = float(shifts[j])
     if 0 < j < cost.size - 1:

@@ -37,6 +37,8 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rough_terrain_env import _core
+
 __all__ = [
     "ISO18571_CONSTANTS",
     "ErrorFactors",
@@ -509,46 +511,13 @@ def _dtw_magnitude_error(cand: Array, ref: Array) -> float:
     (n - 1, n - 1), Sakoe-Chiba band |i - j| < ceil(0.1 n), i on the candidate. The path is
     the one backtracking would take with the predecessors tried in the order (i - 1, j),
     (i, j - 1), (i - 1, j - 1) and the first smallest accumulated cost kept (the order of
-    the open implementations). Each cell keeps the two sums along its own best path, so
-    they are carried forward instead of backtracked: the same path in O(band) memory.
-
-    Cells are visited one anti-diagonal i + j = s at a time, since they depend only on
-    diagonals s - 1 and s - 2; row i of diagonal s is kept at column
-    ``i - floor((s - band) / 2) + 1`` of a (3, band + 3) buffer (accumulated cost, sum
-    |c - t|, sum |t|) whose unused columns hold an infinite cost, which turns the three
-    predecessor look-ups into slices.
+    the open implementations). The core walks the band (``rough_terrain_core::metrics``): on
+    the standard's 10 kHz grid a record of n points has about 0.2 n² cells.
     """
-    n = cand.size
-    band = max(math.ceil(ISO18571_CONSTANTS.dtw_band * n) - 1, 0)  # |i - j| <= band
-    # diagonals s - 2, s - 1 and s, reused in turn
-    before, last, current = (np.zeros((3, band + 3)) for _ in range(3))
-    before[0] = last[0] = math.inf
-    gap0 = abs(cand[0] - ref[0])
-    last[:, 0 - (-band // 2) + 1] = (gap0 * gap0, gap0, abs(ref[0]))
-    # row i of diagonal s pairs with ref[s - i] = backward[n - 1 - s + i]: a forward slice
-    backward = ref[::-1].copy()
-    backward_abs = np.abs(backward)
-    for s in range(1, 2 * n - 1):
-        base = (s - band) // 2  # floor((s - band) / 2)
-        shift = base - (s - 1 - band) // 2  # 0 or 1: where diagonal s - 1 starts
-        lo = max(0, s - (n - 1), base + ((s - band) & 1))  # base + parity = ceil((s - band) / 2)
-        hi = min(n - 1, s, (s + band) // 2)
-        first, stop = lo - base + 1, hi - base + 2
-        up = last[:, first - 1 + shift : stop - 1 + shift]  # (i - 1, j)
-        left = last[:, first + shift : stop + shift]  # (i, j - 1)
-        diag = before[:, first:stop]  # (i - 1, j - 1)
-        best = np.where(left[0] < up[0], left, up)
-        best = np.where(diag[0] < best[0], diag, best)
-        j0 = n - 1 - s
-        diff = cand[lo : hi + 1] - backward[j0 + lo : j0 + hi + 1]
-        gap = np.abs(diff)
-        current[0].fill(math.inf)
-        np.add(best[0], diff * diff, out=current[0, first:stop])
-        np.add(best[1], gap, out=current[1, first:stop])
-        np.add(best[2], backward_abs[j0 + lo : j0 + hi + 1], out=current[2, first:stop])
-        before, last, current = last, current, before
-    column = (n - 1) - (2 * n - 2 - band) // 2 + 1
-    return _relative_l1(float(last[1, column]), float(last[2, column]))
+    band = max(math.ceil(ISO18571_CONSTANTS.dtw_band * cand.size) - 1, 0)  # |i - j| <= band
+    num, den = _core.dtw_path_sums(np.ascontiguousarray(cand, dtype=np.float64),
+                                   np.ascontiguousarray(ref, dtype=np.float64), band)
+    return _relative_l1(num, den)
 
 
 def _smoothed_derivative(x: Array) -> Array:

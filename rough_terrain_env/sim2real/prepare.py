@@ -153,10 +153,11 @@ def on_trial(p: Prepared, run: TrialRun, range_si: float | None) -> SimTrace:
         on += again
 
     def model(tau: FloatArray) -> FloatArray:
-        x = np.vstack([np.interp(on + tau, t, run.accel[:, c]) for c in range(3)])
+        x = np.stack([np.interp(on + tau, t, run.accel[:, c]) for c in range(3)])
         if range_si is None:
             return x
-        return p.rotation @ np.clip(p.rotation.T @ x, -range_si, range_si)
+        sensor = np.tensordot(p.rotation.T, x, axes=1)
+        return np.tensordot(p.rotation, np.clip(sensor, -range_si, range_si), axes=1)
 
     on += events.best_shift(p.tau, p.x, model, window=CONTACT_WINDOW,
                             max_shift=MAX_SHIFT, step=SHIFT_STEP)
@@ -189,7 +190,7 @@ def registered(trials: Sequence[Prepared], members: Sequence[int], passes: int =
 
             def model(tau: FloatArray, mt: FloatArray = mean_tau,
                       mx: FloatArray = mean_x) -> FloatArray:
-                return np.vstack([np.interp(tau, mt, row) for row in mx])
+                return np.stack([np.interp(tau, mt, row) for row in mx])
 
             d = events.best_shift(taus[k], trials[i].x, model, window=CONTACT_WINDOW,
                                   max_shift=MAX_SHIFT, step=SHIFT_STEP)

@@ -23,6 +23,8 @@
 //! - [`unmodelled`]: the library of unmodelled effects (switchable model extensions a real
 //!   robot has and the nominal model lacks) and its registry;
 //! - [`validation`]: simulation against closed forms, for tests and the command line;
+//! - [`metrics`]: trace-comparison metrics of the sim-to-real diagnosis (ISO/TS 18571's
+//!   time-warping path);
 //! - [`throughput`]: whole-simulator speed, for `rough-terrain bench`.
 //!
 //! The crate has no Python in it; `rough-terrain-py` wraps it.
@@ -33,7 +35,7 @@
 //! (the unit test `layering` checks every `crate::` path in `src/` against this list):
 //!
 //! 1. `error`
-//! 2. `params`
+//! 2. `params`, `metrics`
 //! 3. `numerics`, `unmodelled`: fast elementary functions, random draws, the stiff-term split,
 //!    angle wrapping; the unmodelled effects' registry and laws
 //! 4. `terrain`, `tire`, `actuators`, `sensors`, `closed_form`, `randomization`
@@ -52,6 +54,7 @@ pub mod closed_form;
 pub mod env;
 pub mod error;
 pub mod maneuvers;
+pub mod metrics;
 mod numerics;
 pub mod outcome_bands;
 pub mod params;

@@ -1,7 +1,7 @@
 //! Bindings for the studies of `rough_terrain_env.analysis`: the braking closed form of
 //! `closed_form` over many inputs, and the stiff configuration of `validation` (section 4.3.2).
 
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use rough_terrain_core::closed_form::{thesis_stopping_distance, BrakingCase};
 use rough_terrain_core::params::{
@@ -227,7 +227,24 @@ fn realised_sliding_friction_of(params: &str, v0: f64) -> PyResult<f64> {
     realised_sliding_friction(&p, v0).py()
 }
 
+/// (Σ |c - t|, Σ |t|) along ISO/TS 18571's banded time-warping path of two equal-length
+/// records (`rough_terrain_core::metrics::dtw_path_sums`).
+#[pyfunction]
+fn dtw_path_sums(
+    py: Python<'_>,
+    candidate: PyReadonlyArray1<'_, f64>,
+    reference: PyReadonlyArray1<'_, f64>,
+    band: usize,
+) -> PyResult<(f64, f64)> {
+    let (c, t) = (candidate.as_array().to_vec(), reference.as_array().to_vec());
+    let [a, b] = py
+        .detach(|| rough_terrain_core::metrics::dtw_path_sums(&c, &t, band))
+        .py()?;
+    Ok((a, b))
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(dtw_path_sums, m)?)?;
     m.add_function(wrap_pyfunction!(braking_closed_form, m)?)?;
     m.add_function(wrap_pyfunction!(braking_closed_form_from_factors, m)?)?;
     m.add_function(wrap_pyfunction!(apply_factors_json, m)?)?;
