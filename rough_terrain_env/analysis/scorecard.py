@@ -509,7 +509,9 @@ class Scorecard:
                  "switched) | preset `thesis` |", "|---|---|---|---|---|---|"]
         for f in self.findings:
             cause = ""
-            if f.verdict == "departs":
+            if f.verdict == "departs" and not f.switched:
+                cause = "not rerun under the switches"
+            elif f.verdict == "departs":
                 c = f.cause
                 cause = (f"{c}: {f.departure:.3g} -> {f.switched[c]:.3g}" if c is not None
                          else "none of the switches shrinks it")

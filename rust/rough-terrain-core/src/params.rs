@@ -30,13 +30,11 @@ pub const STUDY_TERRAIN_ITERATIONS: u32 = 8;
 /// Side of the square study terrain, m: a stop from 4 m/s takes about 3 m, a turn about 5 m.
 pub const STUDY_TERRAIN_SIZE: f64 = 8.0;
 
-/// Full width σ of the study terrain's first-pass noise (eq. 2.4), m. **ASSUMPTION**, chosen
-/// against the thesis's own result: with it the turning study's 99 % path-error band at
-/// u = 0.02, taken as 2·2.576σ, is 0.055 m/m (300 runs, D = 2.5; empirical 0.5-99.5 %
-/// range 0.049), the asymptote of figure 4.14 (0.055 m/m); 0.03 m gives 0.023 and 0.02 m
-/// 0.010. The braking band (1.7 m at 0.05 m, still 1.2 m at
-/// 0.01 m, against the thesis's 0.25 m) is set by the locked-rear yaw instability, not by
-/// the amplitude (see README: with `Effects::combined_slip` off it is 0.44 m at u = 0.02).
+/// Full width σ of the study terrain's first-pass noise (eq. 2.3), m. **ASSUMPTION**, chosen
+/// against the thesis's own result: with it the turning study's 99 % path-error interval at
+/// u = 0.02 is figure 4.14's asymptote (0.055 m/m); a smaller amplitude narrows it. The
+/// braking band departs for another cause, the locked-rear yaw instability, not the amplitude
+/// (docs/validation.md's scorecard measures both).
 pub const STUDY_TERRAIN_AMPLITUDE: f64 = 0.05;
 
 /// Robot body (sprung mass, all suspension components lumped in; section 2.2).
