@@ -3,8 +3,9 @@ value, this project's on the same design, and a verdict; for each departure, the
 switching one unstated assumption at a time, with how far the departure shrinks.
 
 The switches (:data:`SWITCHES`) are the assumptions the thesis leaves open: the tire model's
-combined-slip weights, the study terrain's amplitude, grid and how D enters eq. 2.3's noise
-(:data:`~rough_terrain_env.analysis.study_engine.PIVOT_PASS`), and the factor ranges. Each
+combined-slip weights and how friction enters it, the study terrain's amplitude, grid and how D
+enters eq. 2.3's noise (:data:`~rough_terrain_env.analysis.study_engine.PIVOT_PASS`), and the
+factor ranges. Each
 finding that departs is rerun with every switch alone; :data:`PRESETS` names the closest joint
 set, which the scorecard evaluates on every finding too. Nothing here changes a default.
 

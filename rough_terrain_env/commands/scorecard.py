@@ -48,8 +48,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("scorecard", help="the thesis's findings against this project, and the "
                        "cause of each departure")
     p.add_argument("--full", action="store_true",
-                   help="the documented sizes (Sobol n = 512, 300 runs per band; about 10 "
-                   "minutes on 2 cores) instead of the quick ones (n = 64, 100)")
+                   help="the documented sizes (Sobol n = 512, 300 runs per band; about 25 "
+                   "minutes on 2 shared cores) instead of the quick ones (n = 64, 100)")
     p.add_argument("--seed", type=_args.seed, default=0)
     p.add_argument("--threads", type=_args.threads, default=None,
                    help="workers (default: all cores)")
