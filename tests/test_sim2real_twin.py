@@ -127,6 +127,18 @@ def test_braking_trials_log_the_stop_and_end_after_it(tmp_path: Path) -> None:
     assert 1.5 < durations[1] / durations[0] < 2.3, durations
 
 
+def test_the_diagnosis_names_the_flat_ground_trials_it_leaves_out(tmp_path: Path) -> None:
+    from rough_terrain_env.sim2real import diagnose
+
+    plan = [twin.PlannedTrial("braking", "none", 3.0, "b")] * 5
+    exp = tmp_path / "exp.json"
+    exp.write_text(json.dumps({"trials": [p.__dict__ for p in plan]}))
+    twin.make(tmp_path / "ds", seed=2, experiment=str(exp))
+    with pytest.raises(ValueError, match=r"0 usable trials .* trial_001.csv, trial_002.csv, "
+                       r"trial_003.csv and 2 more: a braking trial over none"):
+        diagnose.diagnose(tmp_path / "ds")
+
+
 def test_turns_log_their_commands_in_both_storages(tmp_path: Path) -> None:
     csv = twin.make(tmp_path / "csv", seed=4, experiment="turning")
     twin.make(tmp_path / "bag", seed=4, experiment="turning", storage="rosbag2")
