@@ -35,40 +35,61 @@ pub fn dtw_path_sums(candidate: &[f64], reference: &[f64], band: usize) -> Resul
         }
     }
     let band = band.min(n - 1);
-    let width = 2 * band + 1;
-    // (accumulated cost, Σ |c - t|, Σ |t|) of row i at column j, stored at j + band - i.
-    let unreached = [f64::INFINITY, 0.0, 0.0];
-    let mut prev = vec![unreached; width];
-    let mut cur = vec![unreached; width];
-    for (i, &c) in candidate.iter().enumerate() {
-        cur.fill(unreached);
+    // Row i holds column j at j + band - i + 1, with a slot on each side that stays
+    // unreached, so every predecessor is a plain read: (i - 1, j) at k + 1 of the previous
+    // row, (i - 1, j - 1) at k, (i, j - 1) at k - 1 of this one. Costs and the two sums are
+    // kept apart; a sum is read only where its cost is finite.
+    let width = 2 * band + 3;
+    let mut prev = Row::new(width);
+    let mut cur = Row::new(width);
+    // Row 0: from (0, 0) along j only.
+    let (mut cost, mut s1, mut s2) = (0.0, 0.0, 0.0);
+    for (j, &t) in reference.iter().enumerate().take(band + 1) {
+        let d = candidate[0] - t;
+        (cost, s1, s2) = (cost + d * d, s1 + d.abs(), s2 + t.abs());
+        let k = j + band + 1;
+        (prev.cost[k], prev.abs_diff[k], prev.abs_ref[k]) = (cost, s1, s2);
+    }
+    for (i, &c) in candidate.iter().enumerate().skip(1) {
+        cur.cost.fill(f64::INFINITY);
         let (j_lo, j_hi) = (i.saturating_sub(band), (i + band).min(n - 1));
         for (j, &t) in reference.iter().enumerate().take(j_hi + 1).skip(j_lo) {
-            let k = j + band - i;
-            let best = if i == 0 && j == 0 {
-                [0.0; 3]
+            let k = j + band + 1 - i;
+            let (up, left, diag) = (prev.cost[k + 1], cur.cost[k - 1], prev.cost[k]);
+            let (mut best, mut b1, mut b2) = if left < up {
+                (left, cur.abs_diff[k - 1], cur.abs_ref[k - 1])
             } else {
-                let up = if i > 0 && k + 1 < width {
-                    prev[k + 1]
-                } else {
-                    unreached
-                };
-                let left = if j > j_lo { cur[k - 1] } else { unreached };
-                let diag = if i > 0 && j > 0 { prev[k] } else { unreached };
-                let b = if left[0] < up[0] { left } else { up };
-                if diag[0] < b[0] {
-                    diag
-                } else {
-                    b
-                }
+                (up, prev.abs_diff[k + 1], prev.abs_ref[k + 1])
             };
+            if diag < best {
+                (best, b1, b2) = (diag, prev.abs_diff[k], prev.abs_ref[k]);
+            }
             let d = c - t;
-            cur[k] = [best[0] + d * d, best[1] + d.abs(), best[2] + t.abs()];
+            cur.cost[k] = best + d * d;
+            cur.abs_diff[k] = b1 + d.abs();
+            cur.abs_ref[k] = b2 + t.abs();
         }
         std::mem::swap(&mut prev, &mut cur);
     }
-    let end = prev[band];
-    Ok([end[1], end[2]])
+    let end = band + 1;
+    Ok([prev.abs_diff[end], prev.abs_ref[end]])
+}
+
+/// One row of the band: accumulated cost and the two sums of each cell's best path.
+struct Row {
+    cost: Vec<f64>,
+    abs_diff: Vec<f64>,
+    abs_ref: Vec<f64>,
+}
+
+impl Row {
+    fn new(width: usize) -> Self {
+        Self {
+            cost: vec![f64::INFINITY; width],
+            abs_diff: vec![0.0; width],
+            abs_ref: vec![0.0; width],
+        }
+    }
 }
 
 #[cfg(test)]
