@@ -415,7 +415,8 @@ def maneuver_study(maneuver: Literal["braking", "turning"], n: int = 1024, *, se
             ``terrain_share``: their variance over the study's output variance.
         effects: Model effects switched by name (``{"combined_slip": False}``).
         terrain_settings: The study terrain's midpoint-displacement settings to change
-            (``iterations``, ``size``, ``amplitude``; default the core's ``STUDY_TERRAIN_*``).
+            (``iterations``, ``size``, ``amplitude``, ``pivot_pass``; default the core's
+            ``STUDY_TERRAIN_*`` and :data:`~rough_terrain_env.analysis.study_engine.PIVOT_PASS`).
         factor_range: Width of each factor's uniform range over its nominal value (the
             thesis's "20 % of the mean"), or widths by factor name.
         engine: Options of :func:`~rough_terrain_env.analysis.study_engine.evaluate`; with

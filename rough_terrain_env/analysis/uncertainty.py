@@ -230,7 +230,8 @@ def study(maneuver: Literal["braking", "turning"], *, levels: Sequence[float] = 
         fit: ``"normal"`` or ``"beta"`` (default: normal for braking, beta for turning).
         effects: Model effects switched by name (``{"combined_slip": False}``).
         terrain_settings: The study terrain's midpoint-displacement settings to change
-            (``iterations``, ``size``, ``amplitude``; default the core's ``STUDY_TERRAIN_*``).
+            (``iterations``, ``size``, ``amplitude``, ``pivot_pass``; default the core's
+            ``STUDY_TERRAIN_*`` and :data:`~rough_terrain_env.analysis.study_engine.PIVOT_PASS`).
         engine: Options of :func:`~rough_terrain_env.analysis.study_engine.evaluate`; with
             ``out_dir`` each batch gets its own subfolder.
     """

@@ -117,7 +117,7 @@ FLAT_SETS = {"slow": 2.0, "medium": 3.0, "fast": 4.0}
 #: Trials per set of the flat-ground experiments (Tables 3.3-3.4's ten).
 FLAT_TRIALS = 10
 #: Longest run after the brake application or the steer step's start, s: a stop from the
-#: fastest set takes 1.7 s on the nominal robot (``rough-terrain braking``-like runs).
+#: fastest set takes 1.7 s on the nominal robot (``maneuvers.braking(4.0)``), a turn 1.6 s.
 FLAT_RUN = 4.0
 
 
