@@ -83,9 +83,10 @@ def test_the_pivot_pass_keeps_the_nominal_terrain_and_tilts_the_others() -> None
     a = [json.loads(c)["terrain"] for c in base.cases(rows, seeds)]
     b = [json.loads(c)["terrain"] for c in pivot.cases(rows, seeds)]
     assert b[0] == a[0]
-    assert b[1]["amplitude"] == pytest.approx(a[1]["amplitude"] * 2.0 ** (5 * (2.5 - 2.7)))
+    d_nom = _core.NOMINAL_ROUGHNESS
+    assert b[1]["amplitude"] == pytest.approx(a[1]["amplitude"] * 2.0 ** (5 * (d_nom - 2.7)))
     # The sixth pass's noise width is the nominal terrain's: sigma 2^-5H is the same.
-    h_nom, h = 3 - 2.5, 3 - 2.7
+    h_nom, h = 3 - d_nom, 3 - 2.7
     assert b[1]["amplitude"] * 2 ** (-5 * h) == pytest.approx(a[0]["amplitude"] * 2 ** (-5 * h_nom))
 
 
@@ -153,4 +154,3 @@ def test_a_small_scorecard_reads_the_findings_that_do_not_need_large_samples() -
     table = card.markdown()
     assert all(f"| {k} (" in table for k in found)
     assert "| + amplitude_0.02 | + grid_12cm | + mu_curve |" in table
-    assert _core.NOMINAL_ROUGHNESS == 2.5  # the pivot test's nominal D

@@ -79,7 +79,8 @@ def _on_grid(t: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 @dataclass
 class SpeedGroup:
-    """One speed set of a table: the mean-speed run and the runs at each trial speed."""
+    """One speed set of a table: the mean-speed run and the runs at each trial speed
+    (``trial_az``: their vertical traces, one row per simulated trial speed)."""
 
     name: str
     figure: str
@@ -89,6 +90,7 @@ class SpeedGroup:
     az: np.ndarray
     band_ax: np.ndarray
     band_az: np.ndarray
+    trial_az: np.ndarray
     success: bool
     failure: str | None
     trial_success: list[bool]
@@ -168,7 +170,7 @@ def obstacle_study(kind: Literal["bump", "ramp"], *, unique_trials: bool = False
             az=_on_grid(mean_run.accel_t, mean_run.accel_z),
             band_ax=np.array([np.nanmin(ax, axis=0), np.nanmax(ax, axis=0)]),
             band_az=np.array([np.nanmin(az, axis=0), np.nanmax(az, axis=0)]),
-            success=mean_run.success, failure=mean_run.failure,
+            trial_az=az, success=mean_run.success, failure=mean_run.failure,
             trial_success=[r.success for r in trial_runs],
             contact_speed=mean_run.contact_speed,
             history={k: np.asarray(v) for k, v in mean_run.history.items()}))

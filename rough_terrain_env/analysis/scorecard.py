@@ -348,22 +348,23 @@ def _chapter_3(threads: int | None) -> list[Finding]:
         ", ".join(f"{r['speed']} m/s {'crossed' if r['success'] else 'failed'}" for r in rows),
         float(wrong), _verdict(float(wrong)), data={"rows": rows}))
 
-    # Section 3.5.2: the eq. 3.2 controller accelerates the robot after the front wheels pass
-    # the bump (t = 0.65-0.8 s on the traces), the constant-torque drive does not.
-    speeds = tuple(obstacle_runs.BUMP_MEANS.values())
-    cases = [maneuvers.case("traverse", {"speed": v, "drive": drive, "seed": 0,
+    # Both statements of section 3.5.2 read off the bump study: its mean-speed runs (the eq.
+    # 3.2 controller) and its runs at each of Table 3.3's trial speeds.
+    study = obstacle_runs.obstacle_study("bump", threads=threads)
+
+    # The eq. 3.2 controller accelerates the robot after the front wheels pass the bump
+    # (t = 0.65-0.8 s on the traces); the constant-torque drive does not.
+    speeds = [g.mean_speed for g in study.groups]
+    cases = [maneuvers.case("traverse", {"speed": v, "drive": "constant_throttle", "seed": 0,
                                          "obstacle_x": 0.0},
-                            terrain=maneuvers.obstacle("bump", 0.0))
-             for drive in ("speed_control", "constant_throttle") for v in speeds]
-    res = maneuvers.run_batch(cases, threads)
-    peaks = []
-    for r in res:
+                            terrain=maneuvers.obstacle("bump", 0.0)) for v in speeds]
+    after = (study.t >= 0.6) & (study.t <= 1.0)
+    hold = [float(np.nanmax(g.ax[after])) for g in study.groups]
+    throttle = []
+    for r in maneuvers.run_batch(cases, threads):
         if isinstance(r, BaseException):
             raise r
-        t, ax = np.asarray(r.accel_t), np.asarray(r.accel_x)
-        window = (t >= 0.6) & (t <= 1.0)
-        peaks.append(float(ax[window].max()))
-    hold, throttle = peaks[:len(speeds)], peaks[len(speeds):]
+        throttle.append(float(np.nanmax(np.interp(study.t[after], r.accel_t, r.accel_x))))
     margin = min(h - c for h, c in zip(hold, throttle, strict=True))
     out.append(Finding(
         "fig_3_10_speed_control", "figures 3.10-3.12 and 3.14-3.16, section 3.5",
@@ -376,24 +377,14 @@ def _chapter_3(threads: int | None) -> list[Finding]:
         -margin, _verdict(-margin), data={"speeds": speeds, "speed_control": hold,
                                           "constant_throttle": throttle}))
 
-    # Section 3.5.2: "the large spike in simulation data at t = 0.6 seconds ... is due to the
-    # averaging of temporally-spaced peaks": the rear wheels' impact comes 0.25 m / v after
-    # the front's (0.57-0.64 s on the aligned traces at these speeds), so ten trials at
-    # Table 3.3's scattered speeds spread it, while the front impact, aligned at 0.5 s, stays.
-    study = obstacle_runs.obstacle_study("bump", threads=threads)
+    # "The large spike in simulation data at t = 0.6 seconds ... is due to the averaging of
+    # temporally-spaced peaks": the rear wheels' impact comes 0.25 m / v after the front's
+    # (0.57-0.64 s on the aligned traces at these speeds), so ten trials at Table 3.3's
+    # scattered speeds spread it, while the front impact, aligned at 0.5 s, stays.
     window = (study.t >= REAR_IMPACT[0]) & (study.t <= REAR_IMPACT[1])
     rows_avg = []
     for g in study.groups:
-        cases = [maneuvers.case("traverse", {"speed": v, "drive": "speed_control",
-                                             "seed": 1 + j, "obstacle_x": 0.0},
-                                terrain=maneuvers.obstacle("bump", 0.0))
-                 for j, v in enumerate(g.trial_speeds)]
-        traces = []
-        for r in maneuvers.run_batch(cases, threads):
-            if isinstance(r, BaseException):
-                raise r
-            traces.append(np.interp(study.t, r.accel_t, r.accel_z))
-        averaged = float(np.max(np.mean(traces, axis=0)[window]) - 9.81)
+        averaged = float(np.nanmax(np.nanmean(g.trial_az, axis=0)[window]) - 9.81)
         single = float(np.nanmax(g.az[window]) - 9.81)
         rows_avg.append((g.name, g.mean_speed, averaged, single))
     ratio = max(a / s for _, _, a, s in rows_avg)
