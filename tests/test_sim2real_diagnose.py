@@ -9,6 +9,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from rough_terrain_env.cli import main
@@ -173,3 +174,36 @@ def test_literature_ratings_take_repeats_of_another_length() -> None:
     for channel in ("ax", "az"):
         assert 0.5 < out[channel]["repeat_iso18571_rating"] <= 1.0
         assert out[channel]["sets"] == 1
+
+
+def test_signed_effects_are_scanned_on_both_sides_and_per_parameter() -> None:
+    reg = {e["name"]: e for e in twin.effect_registry()}
+    # One signed parameter: both signs, since its response may be even.
+    angles = [pt["angle"] for pt in diagnose._scan_points(reg["steering_offset"])]
+    default = float(reg["steering_offset"]["params"][0]["default"])
+    assert sorted(angles) == sorted(m * default for m in diagnose.SIGNED_SCAN)
+    assert min(angles) < 0.0 < max(angles)
+    # Several: each alone at its default, one sensitivity column each.
+    lever = reg["accel_lever_arm"]
+    points = diagnose._scan_points(lever)
+    assert len(points) == len(lever["params"])
+    for pt, p in zip(points, lever["params"], strict=True):
+        assert pt[p["name"]] == float(p["default"])
+        assert sum(v != 0.0 for v in pt.values()) == 1
+    cols = diagnose._linear_columns(lever, [(pt, float(k) * np.ones(2))
+                                            for k, pt in enumerate(points)])
+    assert [c[0] for c in cols] == [0.0, 1.0, 2.0]
+
+
+def test_a_steering_offset_to_either_side_is_found_with_its_sign(tmp_path: Path) -> None:
+    # Its effect on ax and az is even in the angle (the robot turns either way): a sign taken
+    # from a slope at zero found +0.0009 rad for a -0.0086 rad offset (blind case 300021).
+    keep = ("steering_offset", "accel_bias", "accel_misalignment")
+    out = tmp_path / "offset"
+    twin.make(out, seed=4, experiment="small",
+              effects=[twin.parse_effect("steering_offset:angle=-0.009")])
+    r = diagnose.diagnose(out, exclude=_others(keep))
+    assert r.accepted[:1] == ["steering_offset"]
+    fitted = next(a for a in r.attribution if a.effect == "steering_offset").params["angle"]
+    assert -0.0108 < fitted < -0.0072
+    assert not r.unexplained

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +64,10 @@ class Options:
     #: Candidates refined by Gauss-Newton after the scan, and its iterations.
     refine: int = 5
     iterations: int = 2
+    #: Further steps on the accepted effects' parameters jointly with the factors once the
+    #: greedy selection ends (the cell rule sees a few per cent of parameter error in a large
+    #: effect); the control's refit gets the same budget.
+    polish: int = 4
     #: Effects added at most.
     max_effects: int = 3
     #: A remaining held-out gap whose lower bound is above this is "unexplained".
@@ -456,22 +460,29 @@ def _flagged_mask(flag: Sequence[Cell], opts: Options) -> list[Cell]:
 
 
 def _cell_vectors(engine: _Engine, residuals: Sequence[FloatArray], idx: Sequence[int],
-                  traces: Sequence[SimTrace], chosen: Sequence[Cell]) -> FloatArray:
+                  traces: Sequence[SimTrace], chosen: Sequence[Cell]
+                  ) -> tuple[FloatArray, float]:
     """The band components of ``residuals`` (one channels x n array per trial, repeatability
-    units) restricted to the chosen cells, stacked into one vector."""
+    units) restricted to the chosen cells, stacked into one vector, and the energy a perfect
+    model would leave there (:func:`_expected`)."""
     parts = []
+    expected = 0.0
+    labels = [cells.band_label(bb, engine.dt) for bb in cells.BANDS_HZ]
     for r, tr, i in zip(residuals, traces, idx, strict=True):
         p = engine.trials[i]
         comps = cells.band_components(r, engine.dt)
-        phases = {ph.name: ph for ph in _phases(p, tr)}
+        phase_list = _phases(p, tr)
+        phases = {ph.name: ph for ph in phase_list}
+        x = _expected(engine, p, phase_list)
         for c in chosen:
             ph = phases.get(c.phase)
             if ph is None:
                 continue
-            b = [cells.band_label(bb, engine.dt) for bb in cells.BANDS_HZ].index(list(c.band))
+            b = labels.index(list(c.band))
             sel = (p.tau >= ph.t0) & (p.tau < ph.t1)
             parts.append(comps[b, CHANNELS.index(c.channel), sel])
-    return np.concatenate(parts) if parts else np.zeros(0)
+            expected += float(x[CHANNELS.index(c.channel), phase_list.index(ph), b])
+    return (np.concatenate(parts) if parts else np.zeros(0)), expected
 
 
 # --- effect scans ----------------------------------------------------------------------------
@@ -481,25 +492,65 @@ def _cell_vectors(engine: _Engine, residuals: Sequence[FloatArray], idx: Sequenc
 SCREEN_PER_SET = 2
 
 
+#: Multiples of the default at which a one-parameter signed effect is scanned, both signs: its
+#: response may be even (a steering offset turns the robot either way, and ``ax`` and ``az``
+#: see the turn, not its side), so no sign can be taken from a slope at zero.
+SIGNED_SCAN = (-3.0, -1.0, -0.3, 0.3, 1.0, 3.0)
+
+
+def _signed(effect: dict[str, Any]) -> bool:
+    return any(float(p["min"]) < 0.0 for p in effect["params"])
+
+
+def _clipped(effect: dict[str, Any], values: dict[str, float]) -> dict[str, float]:
+    """``values`` clipped into the effect's parameter bounds."""
+    return {p["name"]: float(np.clip(values[p["name"]], float(p["min"]), float(p["max"])))
+            for p in effect["params"]}
+
+
 def _scan_points(effect: dict[str, Any]) -> list[dict[str, float]]:
     """Where an effect is first evaluated: magnitudes 0.3, 1 and 3 times its default (all its
-    non-negative parameters together, clipped to the bounds); for a signed parameter, its
-    default alone (the fit takes the sign from the sensitivity); a resonance or a bandwidth
-    (a frequency whose 0 means off) at three frequencies across the logger's band."""
+    non-negative parameters together, clipped to the bounds); a signed effect with one
+    parameter at :data:`SIGNED_SCAN` times its default; one with several, each parameter alone
+    at its default (the others 0: one sensitivity column each, see :func:`_linear_columns`);
+    a resonance or a bandwidth (a frequency whose 0 means off) at three frequencies across
+    the logger's band."""
     params = effect["params"]
-    name = effect["name"]
     base = {p["name"]: float(p["default"]) for p in params}
     if any(p["unit"] == "Hz" for p in params):
         freq = next(p["name"] for p in params if p["unit"] == "Hz")
         return [{**base, freq: f} for f in (30.0, 55.0, 85.0)]
-    if any(float(p["min"]) < 0.0 for p in params):
-        return [base]
-    out = []
-    for m in (0.3, 1.0, 3.0):
-        out.append({p["name"]: float(np.clip(m * float(p["default"]), float(p["min"]),
-                                             float(p["max"]))) for p in params})
-    del name
-    return out
+    if _signed(effect):
+        if len(params) == 1:
+            return [_clipped(effect, {k: m * v for k, v in base.items()}) for m in SIGNED_SCAN]
+        return [{k: (v if k == q else 0.0) for k, v in base.items()} for q in base]
+    return [_clipped(effect, {k: m * v for k, v in base.items()}) for m in (0.3, 1.0, 3.0)]
+
+
+def _linear_columns(effect: dict[str, Any], scanned: Sequence[tuple[dict[str, float], FloatArray]]
+                    ) -> list[FloatArray]:
+    """A signed effect's sensitivity columns from its scan, one per parameter, per unit of
+    the parameter's default: the change with that parameter alone at its default."""
+    base = {p["name"]: float(p["default"]) for p in effect["params"]}
+    cols = []
+    for name, v in base.items():
+        want = {k: (v if k == name else 0.0) for k in base} if len(base) > 1 else base
+        cols.append(next(delta for pt, delta in scanned if pt == want))
+    return cols
+
+
+def _linear_fit(js: FloatArray, r0: FloatArray, cols: Sequence[FloatArray], theta0: FloatArray,
+                specs: list[fit.ParamSpec], bounds: tuple[float, float]
+                ) -> tuple[float, FloatArray, FloatArray]:
+    """The factors and multiples (within ``bounds``) of the change columns ``cols`` fitted
+    linearly to the residual ``r0``: the objective, the multiples and the factors."""
+    both = np.column_stack([js, *cols])
+    sp = [*specs, *[fit.ParamSpec(f"m{k}", 0.0, 0.0, None, bounds[0], bounds[1], 1.0)
+                    for k in range(len(cols))]]
+    start = np.concatenate([theta0, np.zeros(len(cols))])
+    sol = fit.gauss_newton_step(r0, both, start, sp)
+    theta = sol[:len(theta0)]
+    return fit.objective(r0 - both @ (sol - start), theta, specs), sol[len(theta0):], theta
 
 
 def _overrides(effect: str, values: dict[str, float]) -> dict[str, float]:
@@ -572,16 +623,22 @@ def engine_for(folder: str | Path, opts: Options) -> _Engine:
 def _factor_jacobian(eng: _Engine, nominal_train: Sequence[SimTrace]
                      ) -> tuple[FloatArray, FloatArray, list[fit.ParamSpec]]:
     """The factors' sensitivity columns on the fitting half, at the nominal point."""
-    tr = eng.train
     theta0 = np.array([f.nominal for f in eng.factors])
-    specs = eng.factor_specs()
-    m0 = eng.model_vector(nominal_train, tr)
-    steps = np.array([s.step for s in specs])
-    shifted = eng.simulate_many([eng.factor_point(theta0 + np.eye(len(specs))[k] * steps[k])
-                                 for k in range(len(specs))], tr)
-    jac = np.column_stack([(eng.model_vector(sh, tr) - m0) / steps[k]
-                           for k, sh in enumerate(shifted)])
-    return jac, theta0, specs
+    return _factor_columns(eng, theta0, {}, nominal_train), theta0, eng.factor_specs()
+
+
+def _factor_columns(eng: _Engine, theta: FloatArray, effects: dict[str, float],
+                    base: Sequence[SimTrace]) -> FloatArray:
+    """The factors' sensitivity columns on the fitting half at ``theta`` with ``effects`` in
+    (``base``: the traces there): a large effect changes them (a steering offset turns the
+    robot, and the factors then act on a curving path)."""
+    tr = eng.train
+    m0 = eng.model_vector(base, tr)
+    steps = np.array([s.step for s in eng.factor_specs()])
+    shifted = eng.simulate_many([eng.factor_point(theta + np.eye(len(steps))[k] * steps[k],
+                                                  effects) for k in range(len(steps))], tr)
+    return np.column_stack([(eng.model_vector(sh, tr) - m0) / steps[k]
+                            for k, sh in enumerate(shifted)])
 
 
 def _refit_factors(eng: _Engine, effects: dict[str, float], jac: FloatArray,
@@ -597,7 +654,7 @@ def _refit_factors(eng: _Engine, effects: dict[str, float], jac: FloatArray,
     point = Point(effects=effects)
     train = list(start_train) if start_train is not None else eng.simulate(point, tr)
     obj = fit.objective(d - eng.model_vector(train, tr), theta, specs)
-    for _ in range(1 + eng.opts.iterations):
+    for _ in range(1 + eng.opts.iterations + eng.opts.polish):
         r = d - eng.model_vector(train, tr)
         new = fit.gauss_newton_step(r, jac, theta, specs)
         cand = eng.factor_point(new, effects)
@@ -609,20 +666,25 @@ def _refit_factors(eng: _Engine, effects: dict[str, float], jac: FloatArray,
     return _Fit(point, train, eng.simulate(point, te), obj)
 
 
-def heldout_gap(folder: str | Path, effects: dict[str, float], opts: Options
+def heldout_gap(folder: str | Path, effects: dict[str, float], opts: Options, tests: int = 1
                 ) -> tuple[float, float, bool]:
-    """For scoring: the held-out gap of the model with ``effects`` (the factors refitted), the
-    control's (factors refitted alone), and whether the effect's gain is significant."""
+    """For scoring: the held-out gap of the model with ``effects`` (the factors refitted, their
+    columns taken with the effects in), the control's (factors refitted alone), and whether
+    the effect's gain would pass the acceptance rule's bar: its lower bound above zero at the
+    level corrected for ``tests`` candidates, and at least :attr:`Options.min_gain`."""
     eng = engine_for(folder, opts)
     nominal_train = eng.simulate(Point(), eng.train)
     jac, theta0, specs = _factor_jacobian(eng, nominal_train)
-    with_effect = _refit_factors(eng, effects, jac, theta0, specs)
+    effect_train = eng.simulate(Point(effects=effects), eng.train)
+    with_effect = _refit_factors(eng, effects, _factor_columns(eng, theta0, effects, effect_train),
+                                 theta0, specs, effect_train)
     control = _refit_factors(eng, {}, jac, theta0, specs)
     g_e = eng.trial_gaps(with_effect.test or [], eng.test).mean(axis=1)
     g_c = eng.trial_gaps(control.test or [], eng.test).mean(axis=1)
-    _, lo, _ = gap.bootstrap_mean(g_c - g_e, level=opts.level, resamples=opts.resamples,
-                                  seed=opts.seed)
-    return float(g_e.mean()), float(g_c.mean()), lo > 0.0
+    adj = 1.0 - (1.0 - opts.level) / max(1, tests)
+    mean, lo, _ = gap.bootstrap_mean(g_c - g_e, level=2 * adj - 1, resamples=opts.resamples,
+                                     seed=opts.seed)
+    return float(g_e.mean()), float(g_c.mean()), bool(lo > 0.0 and mean >= opts.min_gain)
 
 
 def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
@@ -673,29 +735,41 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
     scan_specs = [(e, pt) for e in registry for pt in _scan_points(e)]
     scanned = eng.simulate_many([Point(effects=_overrides(e["name"], pt))
                                  for e, pt in scan_specs], screen)
+    by_effect: dict[str, list[tuple[dict[str, float], FloatArray]]] = {}
+    for (e, pt), traces in zip(scan_specs, scanned, strict=True):
+        by_effect.setdefault(e["name"], []).append((pt, eng.model_vector(traces, screen) - m0s))
     candidates: dict[str, _Candidate] = {}
     strongest: dict[str, tuple[float, FloatArray]] = {}
-    for (e, pt), traces in zip(scan_specs, scanned, strict=True):
-        delta = eng.model_vector(traces, screen) - m0s
-        energy = float(delta @ delta) / delta.size
-        theta = fit.gauss_newton_step(r0s - delta, js, theta0, specs)
-        obj = fit.objective(r0s - delta - js @ (theta - theta0), theta, specs)
-        values = dict(pt)
-        if any(float(p["min"]) < 0.0 for p in e["params"]):
-            # Linear in a small signed offset: the best multiple of the default direction.
-            both = np.column_stack([js, delta])
-            sp = [*specs, fit.ParamSpec("m", 0.0, 0.0, None, -20.0, 20.0, 1.0)]
-            sol = fit.gauss_newton_step(r0s, both, np.append(theta0, 0.0), sp)
-            m = float(sol[-1])
-            values = {p["name"]: float(np.clip(m * float(p["default"]), float(p["min"]),
-                                               float(p["max"]))) for p in e["params"]}
-            theta = sol[:-1]
-            obj = fit.objective(r0s - both @ (sol - np.append(theta0, 0.0)), theta, specs)
+    for e in registry:
         name = e["name"]
-        if name not in strongest or energy > strongest[name][0]:
-            strongest[name] = (energy, delta)
-        if name not in candidates or obj < candidates[name].objective:
-            candidates[name] = _Candidate(e, values, theta, obj)
+        entries = by_effect[name]
+        # Each scan point with the factors fitted linearly about it.
+        scan_fits: list[tuple[float, dict[str, float], FloatArray]] = []
+        for pt, delta in entries:
+            theta = fit.gauss_newton_step(r0s - delta, js, theta0, specs)
+            obj = fit.objective(r0s - delta - js @ (theta - theta0), theta, specs)
+            scan_fits.append((obj, dict(pt), theta))
+        changes = [delta for _, delta in entries]
+        if _signed(e):
+            # Linear in small signed parameters: the best combination of the columns.
+            cols = _linear_columns(e, entries)
+            obj, m, theta = _linear_fit(js, r0s, cols, theta0, specs, (-20.0, 20.0))
+            values = _clipped(e, {p["name"]: mk * float(p["default"])
+                                  for p, mk in zip(e["params"], m, strict=True)})
+            scan_fits.append((obj, values, theta))
+            changes.append(np.sum(cols, axis=0))
+        elif not any(p["unit"] == "Hz" for p in e["params"]):
+            # Between the magnitudes: the best multiple (0 to 3) of each point's change, the
+            # response taken as proportional to the magnitude there.
+            for pt, delta in entries:
+                obj, m, theta = _linear_fit(js, r0s, [delta], theta0, specs, (0.0, 3.0))
+                scan_fits.append((obj, _clipped(e, {k: m[0] * v for k, v in pt.items()}),
+                                  theta))
+        obj, values, theta = min(scan_fits, key=lambda o: o[0])
+        candidates[name] = _Candidate(e, values, theta, obj)
+        energies = [float(c @ c) / c.size for c in changes]
+        k = int(np.argmax(energies))
+        strongest[name] = (energies[k], changes[k])
 
     # Testable: the strongest scanned change stands out of the repeatability; confounded: the
     # factors' own columns reproduce it (retuning them absorbs the effect).
@@ -714,7 +788,7 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
     blocked = set(not_testable) | {c["effect"] for c in confounded}
     ranked = sorted((c for n, c in candidates.items() if n not in blocked),
                     key=lambda c: c.objective)
-    refined = [_refine(eng, c, jac, m0, r0, d, theta0, specs, opts) for c in ranked[:opts.refine]]
+    refined = [_refine(eng, c, jac, d, specs, opts) for c in ranked[:opts.refine]]
 
     # Held-out test of every refined candidate, and of its own factors without the effect
     # (the ablation), then acceptance.
@@ -789,6 +863,12 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
             final = fitted
             final_theta = theta
             effects_so_far = dict(fitted.point.effects)
+        final, final_theta = _polish(eng, final, final_theta, accepted_names, registry, d,
+                                     specs, opts)
+        fitted_params = {n: {k.split(".")[-1]: v for k, v in final.point.effects.items()
+                             if k.startswith(f"unmodelled.{n}.")} for n in accepted_names}
+        attributions = [replace(a, params=fitted_params[a.effect])
+                        if a.effect in fitted_params else a for a in attributions]
     gap_after = _summary(eng, final.test or [], te, opts)
     # In the final model or not: a candidate that passes alone but is not needed once the
     # accepted ones are in says so.
@@ -879,62 +959,103 @@ def _signature(eng: _Engine, change: Sequence[FloatArray], resid: Sequence[Float
                ) -> dict[str, float]:
     if not flagged:
         return {"coefficient": 0.0, "correlation": 0.0, "cell_drop": 0.0}
-    dv = _cell_vectors(eng, change, idx, traces, flagged)
-    rv = _cell_vectors(eng, resid, idx, traces, flagged)
+    dv, _ = _cell_vectors(eng, change, idx, traces, flagged)
+    rv, expected = _cell_vectors(eng, resid, idx, traces, flagged)
     coef, corr = fit.projection(dv, rv)
-    before = float(rv @ rv)
+    # The drop of the cells' excess (their energy beyond what the repeats leave there): a
+    # perfect model removes the excess, not the trials' own scatter.
+    excess = float(rv @ rv) - expected
     after_v = rv - dv
-    drop = 1.0 - float(after_v @ after_v) / before if before > 0.0 else 0.0
+    drop = (float(rv @ rv) - float(after_v @ after_v)) / excess if excess > 0.0 else 0.0
     return {"coefficient": round(coef, 4), "correlation": round(corr, 4),
             "cell_drop": round(drop, 4)}
 
 
-def _refine(eng: _Engine, c: _Candidate, jac: FloatArray, m0: FloatArray, r0: FloatArray,
-            d: FloatArray, theta0: FloatArray, specs: list[fit.ParamSpec], opts: Options
-            ) -> _Candidate:
-    """Gauss-Newton on the effect's own parameters (fresh simulations) and the factors
-    (their columns at the nominal point), from the scan's best."""
+def _gauss_newton(eng: _Engine, effects: Sequence[tuple[dict[str, Any], dict[str, float]]],
+                  theta: FloatArray, start: _Fit, jac: FloatArray, d: FloatArray,
+                  specs: list[fit.ParamSpec], iterations: int
+                  ) -> tuple[_Fit, FloatArray, list[dict[str, float]]]:
+    """Gauss-Newton on the effects' own parameters (their columns from fresh simulations)
+    jointly with the factors (their columns ``jac``) on the fitting half, from ``start``;
+    each step kept only if it lowers the objective. Returns the fit, the factors and each
+    effect's values."""
     tr = eng.train
-    e = c.effect
-    names = [p["name"] for p in e["params"]]
-    espec = [fit.ParamSpec(p["name"], float(np.clip(c.values[p["name"]], float(p["min"]),
-                                                    float(p["max"]))), 0.0, None,
-                           float(p["min"]), float(p["max"]), 1.0) for p in e["params"]]
-    values = dict(c.values)
-    theta = c.theta.copy()
-    point = eng.factor_point(theta, _overrides(e["name"], values))
-    current = eng.simulate(point, tr)
-    best = _Fit(point, current, None, fit.objective(d - eng.model_vector(current, tr), theta,
-                                                    specs))
-    for _ in range(opts.iterations):
-        steps = _param_steps(e, values)
-        probes = [eng.factor_point(theta, _overrides(e["name"], {**values, n: values[n]
-                                                                 + steps[n]}))
-                  for n in names]
+    values = [dict(v) for _, v in effects]
+    best = start
+    keys = [(k, p) for k, (e, _) in enumerate(effects) for p in e["params"]]
+
+    def point_of(th: FloatArray, vals: Sequence[dict[str, float]]) -> Point:
+        merged: dict[str, float] = {}
+        for (e, _), v in zip(effects, vals, strict=True):
+            merged.update(_overrides(e["name"], v))
+        return eng.factor_point(th, merged)
+
+    for _ in range(iterations):
+        probes = []
+        steps = [_param_steps(e, v) for (e, _), v in zip(effects, values, strict=True)]
+        for k, p in keys:
+            moved = [dict(v) for v in values]
+            moved[k][p["name"]] += steps[k][p["name"]]
+            probes.append(point_of(theta, moved))
         shifted = eng.simulate_many(probes, tr)
         mc = eng.model_vector(best.train, tr)
-        cols = [(eng.model_vector(sh, tr) - mc) / steps[n]
-                for sh, n in zip(shifted, names, strict=True)]
+        cols = [(eng.model_vector(sh, tr) - mc) / steps[k][p["name"]]
+                for sh, (k, p) in zip(shifted, keys, strict=True)]
         joint = np.column_stack([jac, *cols])
-        allspecs = [*specs, *[fit.ParamSpec(s.name, values[s.name], 0.0, None, s.lower,
-                                            s.upper, 1.0) for s in espec]]
-        start = np.concatenate([theta, [values[n] for n in names]])
-        new = fit.gauss_newton_step(d - mc, joint, start, allspecs)
+        starts = [_clipped(e, v) for (e, _), v in zip(effects, values, strict=True)]
+        allspecs = [*specs, *[fit.ParamSpec(p["name"], starts[k][p["name"]], 0.0, None,
+                                            float(p["min"]), float(p["max"]), 1.0)
+                              for k, p in keys]]
+        start_v = np.concatenate([theta, [s_.start for s_ in allspecs[len(theta):]]])
+        new = fit.gauss_newton_step(d - mc, joint, start_v, allspecs)
         new_theta = new[:len(theta)]
-        new_values = {n: float(v) for n, v in zip(names, new[len(theta):], strict=True)}
-        point = eng.factor_point(new_theta, _overrides(e["name"], new_values))
+        new_values = [dict(v) for v in values]
+        for (k, p), v in zip(keys, new[len(theta):], strict=True):
+            new_values[k][p["name"]] = float(v)
+        point = point_of(new_theta, new_values)
         traces = eng.simulate(point, tr)
         obj = fit.objective(d - eng.model_vector(traces, tr), new_theta, specs)
         if obj >= best.objective:
             break
         best = _Fit(point, traces, None, obj)
         theta, values = new_theta, new_values
-    del m0, r0, theta0
+    return best, theta, values
+
+
+def _refine(eng: _Engine, c: _Candidate, jac: FloatArray, d: FloatArray,
+            specs: list[fit.ParamSpec], opts: Options) -> _Candidate:
+    """:func:`_gauss_newton` on one candidate from the scan's best, ``opts.iterations``
+    steps."""
+    e = c.effect
+    values = _clipped(e, c.values)
+    point = eng.factor_point(c.theta, _overrides(e["name"], values))
+    current = eng.simulate(point, eng.train)
+    start = _Fit(point, current, None, fit.objective(d - eng.model_vector(current, eng.train),
+                                                     c.theta, specs))
+    best, theta, (values,) = _gauss_newton(eng, [(e, values)], c.theta.copy(), start, jac, d,
+                                           specs, opts.iterations)
     c.fit = best
     c.theta = theta
     c.values = {k: float(v) for k, v in values.items()}
     c.objective = best.objective
     return c
+
+
+def _polish(eng: _Engine, current: _Fit, theta: FloatArray, names: Sequence[str],
+            registry: Sequence[dict[str, Any]], d: FloatArray,
+            specs: list[fit.ParamSpec], opts: Options) -> tuple[_Fit, FloatArray]:
+    """The accepted effects (``names``) and the factors refined together from ``current``
+    (:attr:`Options.polish` steps, the factors' columns taken there), with the result's
+    held-out traces."""
+    by_name = {e["name"]: e for e in registry}
+    effects = [(by_name[n], {p["name"]: float(current.point.effects[f"unmodelled.{n}.{p['name']}"])
+                             for p in by_name[n]["params"]}) for n in names]
+    # The factors' columns where the effects have taken the model.
+    here = _factor_columns(eng, theta, dict(current.point.effects), current.train)
+    best, theta, _ = _gauss_newton(eng, effects, theta, current, here, d, specs, opts.polish)
+    if best is current:
+        return current, theta
+    return _Fit(best.point, best.train, eng.simulate(best.point, eng.test), best.objective), theta
 
 
 def _greedy_step(eng: _Engine, current: _Fit, theta: FloatArray, effects: dict[str, float],
