@@ -26,11 +26,14 @@ thesis's own drive, ``constant_throttle``: left out of the library it must stay 
 sets it must be attributed on the fastest.
 
 Scores (per class): top-1 accuracy and the truth inside the reported ambiguity set for the
-in-library cases whose effect is testable (the true effect, refitted with the factors, gives a
-significant held-out shrinkage), the median relative error of the fitted parameters, the
-held-out shrinkage against the true effect's, the false-attribution rate on no-effect data, the
-rate at which out-of-library cases are kept unexplained with cells holding the true effect's
-channel and band, and the faults attributed to no physical effect.
+in-library cases whose effect is testable (the true effect at its true parameters, the factors
+refitted, would pass the diagnosis's own bar: a held-out gain whose lower bound is above zero at
+the level corrected for the library's size, and at least ``Options.min_gain``), the median
+relative error of the fitted parameters, the held-out shrinkage against the true effect's, the
+false-attribution rate on no-effect data, the rate at which out-of-library cases whose effect
+is testable (the same test) are kept unexplained with cells holding the true effect's channel
+and band (and, beside it, the rate over every out-of-library case, and the attributions made
+where the effect is not testable), and the faults attributed to no physical effect.
 """
 
 from __future__ import annotations
@@ -145,6 +148,12 @@ class CaseScore:
     error: str | None = None
 
 
+def _true_effects(truth: dict[str, Any]) -> dict[str, float]:
+    """The case's effects as model overrides."""
+    return {f"unmodelled.{e['name']}.{k}": v for e in truth["case"]["effects"]
+            for k, v in e["params"].items()}
+
+
 def _true_cell(truth: dict[str, Any], folder: Path, opts: Any) -> tuple[str, tuple[float, float]]:
     """Channel and band of the largest cell of the true effect's change of the traces."""
     from rough_terrain_env.sim2real import cells
@@ -152,11 +161,9 @@ def _true_cell(truth: dict[str, Any], folder: Path, opts: Any) -> tuple[str, tup
     from rough_terrain_env.sim2real.model import Point
 
     eng = engine_for(folder, opts)
-    effects = {f"unmodelled.{e['name']}.{k}": v for e in truth["case"]["effects"]
-               for k, v in e["params"].items()}
     idx = eng.test
     base = eng.simulate(Point(), idx)
-    moved = eng.simulate(Point(effects=effects), idx)
+    moved = eng.simulate(Point(effects=_true_effects(truth)), idx)
     total = np.zeros((3, len(cells.BANDS_HZ)))
     for b, m, i in zip(base, moved, idx, strict=True):
         diff = (m.x - b.x) / np.sqrt(eng.scale(i))
@@ -182,11 +189,12 @@ def score_case(seed: int, klass: str, folder: Path, truth: dict[str, Any], resul
         s.false_attribution = bool(result.accepted)
     elif klass == "fault":
         s.false_attribution = any(kinds.get(n) in PHYSICAL for n in result.accepted)
-    elif klass == "in_library":
+    # Testable: the true effect, known exactly, would pass the diagnosis's own bar against a
+    # library of this size (with the effect in it).
+    tests = len(kinds) - len(set(result.excluded_effects) - set(true_names))
+    if klass == "in_library":
         true = truth["case"]["effects"][0]
-        effects = {f"unmodelled.{true['name']}.{k}": v for k, v in true["params"].items()}
-        g_true, g_control, significant = heldout_gap(folder, effects, opts)
-        s.testable = significant
+        g_true, g_control, s.testable = heldout_gap(folder, _true_effects(truth), opts, tests)
         s.top1 = bool(result.accepted) and result.accepted[0] == true["name"]
         s.in_ambiguity = s.top1 or true["name"] in amb
         fitted = next((a for a in result.attribution if a.effect == true["name"]), None)
@@ -198,6 +206,10 @@ def score_case(seed: int, klass: str, folder: Path, truth: dict[str, Any], resul
         shrink = result.gap_control.value - result.gap_after.value
         s.shrinkage_ratio = float(shrink / shrink_true) if shrink_true > 0 else None
     elif klass == "out_of_library":
+        # Testable as in the library class: the left-out effect, were it known, would gain
+        # significantly held out; otherwise its trace stays within the field's repeatability
+        # and "no significant gap" is the right answer.
+        s.testable = heldout_gap(folder, _true_effects(truth), opts, tests)[2]
         channel, band = _true_cell(truth, folder, opts)
         kept = not result.accepted and result.unexplained
         s.false_attribution = bool(result.accepted)
@@ -228,6 +240,7 @@ def summarise(scores: Sequence[CaseScore]) -> dict[str, Any]:
     """Per-class rates against the issue's targets."""
     by = {k: [s for s in scores if s.klass == k] for k in CLASSES}
     testable = [s for s in by["in_library"] if s.testable]
+    ool_testable = [s for s in by["out_of_library"] if s.testable]
     errs = [s.param_error for s in testable if s.param_error is not None and s.top1]
     shrink = [s.shrinkage_ratio for s in testable if s.shrinkage_ratio is not None and s.top1]
     return {
@@ -239,9 +252,14 @@ def summarise(scores: Sequence[CaseScore]) -> dict[str, Any]:
                        "median_shrinkage_ratio": float(np.median(shrink)) if shrink else None},
         "none": {"false_attribution": _rate([s.false_attribution for s in by["none"]])},
         "out_of_library": {
+            "cases": len(by["out_of_library"]), "testable": len(ool_testable),
             "kept_unexplained": _rate([(not s.accepted) and s.unexplained
-                                       for s in by["out_of_library"]]),
-            "right_cells": _rate([s.right_cells for s in by["out_of_library"]])},
+                                       for s in ool_testable]),
+            "right_cells": _rate([s.right_cells for s in ool_testable]),
+            "kept_unexplained_all": _rate([(not s.accepted) and s.unexplained
+                                           for s in by["out_of_library"]]),
+            "attributed_not_testable": _rate([bool(s.accepted) for s in by["out_of_library"]
+                                              if s.testable is False])},
         "fault": {"attributed_to_physical": _rate([s.false_attribution for s in by["fault"]])},
         "targets": {"false_attribution_max": 0.05, "top1_min": 0.9, "in_ambiguity_min": 0.98,
                     "param_error_max": 0.15, "shrinkage_min": 0.8,
@@ -369,6 +387,7 @@ def format_text(summary: dict[str, Any]) -> str:
     def r(d: dict[str, Any]) -> str:
         return "n/a" if d["rate"] is None else f"{d['rate']:.0%} of {d['n']}"
     il = summary["in_library"]
+    ol = summary["out_of_library"]
     return "\n".join([
         f"blind check: {summary['cases']} cases in {summary.get('wall_time', 0):.0f} s",
         f"  in-library ({il['testable']} testable of {il['cases']}): top-1 {r(il['top1'])} "
@@ -376,8 +395,10 @@ def format_text(summary: dict[str, Any]) -> str:
         f"parameter error {il['median_param_error']} (15 %), median shrinkage ratio "
         f"{il['median_shrinkage_ratio']} (0.8)",
         f"  no effect: false attribution {r(summary['none']['false_attribution'])} (5 %)",
-        f"  out of library: kept unexplained {r(summary['out_of_library']['kept_unexplained'])}"
-        f" (80 %), right cells {r(summary['out_of_library']['right_cells'])} (80 %)",
+        f"  out of library ({ol['testable']} testable of {ol['cases']}): kept unexplained "
+        f"{r(ol['kept_unexplained'])} (80 %), right cells {r(ol['right_cells'])} (80 %); "
+        f"of all, kept unexplained {r(ol['kept_unexplained_all'])}; attributed where not "
+        f"testable {r(ol['attributed_not_testable'])}",
         *([f"  {len(summary['errors'])} cases the diagnosis could not finish: "
             + "; ".join(f"{e['class']} {e['seed']}: {e['error']}" for e in summary["errors"])]
           if summary.get("errors") else []),
