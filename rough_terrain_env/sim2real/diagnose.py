@@ -66,7 +66,8 @@ class Options:
     iterations: int = 2
     #: Further steps on the accepted effects' parameters jointly with the factors once the
     #: greedy selection ends (the cell rule sees a few per cent of parameter error in a large
-    #: effect); the control's refit gets the same budget.
+    #: effect); the control reported beside them gets the same budget, the acceptance test's
+    #: control the candidates' (``1 + iterations``).
     polish: int = 4
     #: Effects added at most.
     max_effects: int = 3
@@ -643,18 +644,20 @@ def _factor_columns(eng: _Engine, theta: FloatArray, effects: dict[str, float],
 
 def _refit_factors(eng: _Engine, effects: dict[str, float], jac: FloatArray,
                    theta0: FloatArray, specs: list[fit.ParamSpec],
-                   start_train: Sequence[SimTrace] | None = None) -> _Fit:
+                   start_train: Sequence[SimTrace] | None = None, polished: bool = False
+                   ) -> _Fit:
     """The factors refitted with ``effects`` held: Gauss-Newton steps on fresh simulations
-    (the factors' columns at the nominal point), as many as a candidate effect's refinement
-    takes (``1 + iterations``: the control gets the same fitting budget), each kept only if it
-    lowers the objective; evaluated on both halves."""
+    (the factors' columns ``jac``), each kept only if it lowers the objective; evaluated on
+    both halves. As many steps as a candidate effect gets before its acceptance test
+    (``1 + iterations``: the control gets the same fitting budget), or, ``polished``, as many
+    as an accepted effect gets in all (``+ polish``)."""
     tr, te = eng.train, eng.test
     d = eng.data_vector(tr)
     theta = theta0.copy()
     point = Point(effects=effects)
     train = list(start_train) if start_train is not None else eng.simulate(point, tr)
     obj = fit.objective(d - eng.model_vector(train, tr), theta, specs)
-    for _ in range(1 + eng.opts.iterations + eng.opts.polish):
+    for _ in range(1 + eng.opts.iterations + (eng.opts.polish if polished else 0)):
         r = d - eng.model_vector(train, tr)
         new = fit.gauss_newton_step(r, jac, theta, specs)
         cand = eng.factor_point(new, effects)
@@ -677,8 +680,8 @@ def heldout_gap(folder: str | Path, effects: dict[str, float], opts: Options, te
     jac, theta0, specs = _factor_jacobian(eng, nominal_train)
     effect_train = eng.simulate(Point(effects=effects), eng.train)
     with_effect = _refit_factors(eng, effects, _factor_columns(eng, theta0, effects, effect_train),
-                                 theta0, specs, effect_train)
-    control = _refit_factors(eng, {}, jac, theta0, specs)
+                                 theta0, specs, effect_train, polished=True)
+    control = _refit_factors(eng, {}, jac, theta0, specs, nominal_train, polished=True)
     g_e = eng.trial_gaps(with_effect.test or [], eng.test).mean(axis=1)
     g_c = eng.trial_gaps(control.test or [], eng.test).mean(axis=1)
     adj = 1.0 - (1.0 - opts.level) / max(1, tests)
@@ -869,6 +872,9 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
                              if k.startswith(f"unmodelled.{n}.")} for n in accepted_names}
         attributions = [replace(a, params=fitted_params[a.effect])
                         if a.effect in fitted_params else a for a in attributions]
+        # The gap the effects close is reported against a control with the same budget.
+        gap_control = _summary(eng, _refit_factors(eng, {}, jac, theta0, specs, nominal_train,
+                                                   polished=True).test or [], te, opts)
     gap_after = _summary(eng, final.test or [], te, opts)
     # In the final model or not: a candidate that passes alone but is not needed once the
     # accepted ones are in says so.
