@@ -207,3 +207,22 @@ def test_a_steering_offset_to_either_side_is_found_with_its_sign(tmp_path: Path)
     fitted = next(a for a in r.attribution if a.effect == "steering_offset").params["angle"]
     assert -0.0108 < fitted < -0.0072
     assert not r.unexplained
+
+
+def test_out_of_library_cases_are_scored_where_their_effect_is_testable() -> None:
+    from rough_terrain_env.sim2real import blind
+
+    def case(testable: bool, accepted: list[str], unexplained: bool,
+             right: bool) -> blind.CaseScore:
+        return blind.CaseScore(1, "out_of_library", ["x"], accepted, [], unexplained, None, None,
+                               None, None, testable, right, bool(accepted), 1.0)
+
+    s = blind.summarise([case(True, [], True, True), case(True, ["y"], False, False),
+                         case(False, [], False, False), case(False, ["z"], False, False)])
+    ol = s["out_of_library"]
+    assert (ol["cases"], ol["testable"]) == (4, 2)
+    assert ol["kept_unexplained"] == {"rate": 0.5, "n": 2}
+    assert ol["right_cells"] == {"rate": 0.5, "n": 2}
+    assert ol["kept_unexplained_all"] == {"rate": 0.25, "n": 4}
+    assert ol["attributed_not_testable"] == {"rate": 0.5, "n": 2}
+    assert "2 testable of 4" in blind.format_text({**s, "checks": {}})

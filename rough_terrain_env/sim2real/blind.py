@@ -206,9 +206,9 @@ def score_case(seed: int, klass: str, folder: Path, truth: dict[str, Any], resul
         shrink = result.gap_control.value - result.gap_after.value
         s.shrinkage_ratio = float(shrink / shrink_true) if shrink_true > 0 else None
     elif klass == "out_of_library":
-        # Testable as in the library class: the left-out effect, were it known, would gain
-        # significantly held out; otherwise its trace stays within the field's repeatability
-        # and "no significant gap" is the right answer.
+        # Testable as in the library class: the left-out effect, were it known, would pass
+        # the bar; otherwise its trace stays within what the field's repeatability hides, and
+        # "no significant gap" is the right answer.
         s.testable = heldout_gap(folder, _true_effects(truth), opts, tests)[2]
         channel, band = _true_cell(truth, folder, opts)
         kept = not result.accepted and result.unexplained
