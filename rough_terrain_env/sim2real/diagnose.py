@@ -644,20 +644,27 @@ def _factor_columns(eng: _Engine, theta: FloatArray, effects: dict[str, float],
 
 def _refit_factors(eng: _Engine, effects: dict[str, float], jac: FloatArray,
                    theta0: FloatArray, specs: list[fit.ParamSpec],
-                   start_train: Sequence[SimTrace] | None = None, polished: bool = False
-                   ) -> _Fit:
+                   start_train: Sequence[SimTrace] | None = None, polished: bool = False,
+                   resume: _Fit | None = None) -> _Fit:
     """The factors refitted with ``effects`` held: Gauss-Newton steps on fresh simulations
     (the factors' columns ``jac``), each kept only if it lowers the objective; evaluated on
     both halves. As many steps as a candidate effect gets before its acceptance test
     (``1 + iterations``: the control gets the same fitting budget), or, ``polished``, as many
-    as an accepted effect gets in all (``+ polish``)."""
+    as an accepted effect gets in all (``+ polish``). ``resume``: a refit of the first budget
+    to continue to the second (the same result as starting over, without its steps again)."""
     tr, te = eng.train, eng.test
     d = eng.data_vector(tr)
-    theta = theta0.copy()
-    point = Point(effects=effects)
-    train = list(start_train) if start_train is not None else eng.simulate(point, tr)
-    obj = fit.objective(d - eng.model_vector(train, tr), theta, specs)
-    for _ in range(1 + eng.opts.iterations + (eng.opts.polish if polished else 0)):
+    steps = 1 + eng.opts.iterations + (eng.opts.polish if polished else 0)
+    if resume is not None:
+        theta = np.array([resume.point.factors.get(f.name, f.nominal) for f in eng.factors])
+        point, train, obj = resume.point, list(resume.train), resume.objective
+        steps -= 1 + eng.opts.iterations
+    else:
+        theta = theta0.copy()
+        point = Point(effects=effects)
+        train = list(start_train) if start_train is not None else eng.simulate(point, tr)
+        obj = fit.objective(d - eng.model_vector(train, tr), theta, specs)
+    for _ in range(steps):
         r = d - eng.model_vector(train, tr)
         new = fit.gauss_newton_step(r, jac, theta, specs)
         cand = eng.factor_point(new, effects)
@@ -866,15 +873,13 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
             final = fitted
             final_theta = theta
             effects_so_far = dict(fitted.point.effects)
-        final, final_theta = _polish(eng, final, final_theta, accepted_names, registry, d,
-                                     specs, opts)
-        fitted_params = {n: {k.split(".")[-1]: v for k, v in final.point.effects.items()
-                             if k.startswith(f"unmodelled.{n}.")} for n in accepted_names}
-        attributions = [replace(a, params=fitted_params[a.effect])
-                        if a.effect in fitted_params else a for a in attributions]
+        final, final_theta, polished = _polish(eng, final, final_theta, accepted_names,
+                                               registry, d, specs, opts)
+        attributions = [replace(a, params=polished[a.effect]) if a.effect in polished else a
+                        for a in attributions]
         # The gap the effects close is reported against a control with the same budget.
-        gap_control = _summary(eng, _refit_factors(eng, {}, jac, theta0, specs, nominal_train,
-                                                   polished=True).test or [], te, opts)
+        gap_control = _summary(eng, _refit_factors(eng, {}, jac, theta0, specs, polished=True,
+                                                   resume=control).test or [], te, opts)
     gap_after = _summary(eng, final.test or [], te, opts)
     # In the final model or not: a candidate that passes alone but is not needed once the
     # accepted ones are in says so.
@@ -1012,7 +1017,7 @@ def _gauss_newton(eng: _Engine, effects: Sequence[tuple[dict[str, Any], dict[str
         allspecs = [*specs, *[fit.ParamSpec(p["name"], starts[k][p["name"]], 0.0, None,
                                             float(p["min"]), float(p["max"]), 1.0)
                               for k, p in keys]]
-        start_v = np.concatenate([theta, [s_.start for s_ in allspecs[len(theta):]]])
+        start_v = np.concatenate([theta, [starts[k][p["name"]] for k, p in keys]])
         new = fit.gauss_newton_step(d - mc, joint, start_v, allspecs)
         new_theta = new[:len(theta)]
         new_values = [dict(v) for v in values]
@@ -1049,19 +1054,23 @@ def _refine(eng: _Engine, c: _Candidate, jac: FloatArray, d: FloatArray,
 
 def _polish(eng: _Engine, current: _Fit, theta: FloatArray, names: Sequence[str],
             registry: Sequence[dict[str, Any]], d: FloatArray,
-            specs: list[fit.ParamSpec], opts: Options) -> tuple[_Fit, FloatArray]:
+            specs: list[fit.ParamSpec], opts: Options
+            ) -> tuple[_Fit, FloatArray, dict[str, dict[str, float]]]:
     """The accepted effects (``names``) and the factors refined together from ``current``
-    (:attr:`Options.polish` steps, the factors' columns taken there), with the result's
-    held-out traces."""
+    (:attr:`Options.polish` steps, the factors' columns taken there): the fit with its
+    held-out traces, the factors and each effect's values."""
     by_name = {e["name"]: e for e in registry}
     effects = [(by_name[n], {p["name"]: float(current.point.effects[f"unmodelled.{n}.{p['name']}"])
                              for p in by_name[n]["params"]}) for n in names]
     # The factors' columns where the effects have taken the model.
     here = _factor_columns(eng, theta, dict(current.point.effects), current.train)
-    best, theta, _ = _gauss_newton(eng, effects, theta, current, here, d, specs, opts.polish)
+    best, theta, values = _gauss_newton(eng, effects, theta, current, here, d, specs,
+                                        opts.polish)
+    fitted = dict(zip(names, values, strict=True))
     if best is current:
-        return current, theta
-    return _Fit(best.point, best.train, eng.simulate(best.point, eng.test), best.objective), theta
+        return current, theta, fitted
+    return (_Fit(best.point, best.train, eng.simulate(best.point, eng.test), best.objective),
+            theta, fitted)
 
 
 def _greedy_step(eng: _Engine, current: _Fit, theta: FloatArray, effects: dict[str, float],
