@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from rough_terrain_env.cli import main
-from rough_terrain_env.sim2real import diagnose, twin
+from rough_terrain_env.sim2real import diagnose, prepare, twin
 
 #: The candidate library of these tests: the effect that makes the data, and two that must
 #: not take its place (a sensor effect that also moves ax, and a resonance).
@@ -207,6 +207,32 @@ def test_a_steering_offset_to_either_side_is_found_with_its_sign(tmp_path: Path)
     fitted = next(a for a in r.attribution if a.effect == "steering_offset").params["angle"]
     assert -0.0108 < fitted < -0.0072
     assert not r.unexplained
+
+
+def test_stamp_error_reads_a_fast_clock_through_gaps_and_coarse_ticks() -> None:
+    true = np.arange(2000) / 1000.0
+    fast = np.delete(true, np.s_[700:760]) * 1.021  # 60 samples dropped, clock 2.1 % fast
+    assert prepare.stamp_error(fast, 1000.0) == pytest.approx(0.021, abs=1e-9)
+    ticks = np.round(fast * 1e4) / 1e4  # stamped to 0.1 ms
+    assert prepare.stamp_error(ticks, 1000.0) == pytest.approx(0.021, abs=2e-4)
+    assert prepare.stamp_error(true, 1000.0) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_logger_clock_is_corrected_not_attributed(tmp_path: Path) -> None:
+    # A 2.1 % fast clock stretched every event: the nominal model's held-out gap was 0.55, and
+    # on the full experiment ground compliance took it (blind case 300060).
+    keep = ("ground_compliance", "obstacle_compliance", "drive_latency")
+    out = tmp_path / "clock"
+    twin.make(out, seed=7, experiment="small", faults=[twin.parse_fault("clock:rate_error=0.021")])
+    r = diagnose.diagnose(out, exclude=_others(keep))
+    assert len(r.corrections) == r.trials
+    assert all(abs(c["clock_error"] - 0.021) < 1e-3 for c in r.corrections)
+    assert r.accepted == [] and not r.unexplained
+    assert r.gap_after.value < 0.2
+    far = tmp_path / "far"
+    twin.make(far, seed=7, experiment="small", faults=[twin.parse_fault("clock:rate_error=0.06")])
+    with pytest.raises(ValueError, match=r"time stamps run \+6\.0%"):
+        diagnose.engine_for(far, diagnose.Options())
 
 
 def test_out_of_library_cases_are_scored_where_their_effect_is_testable() -> None:

@@ -151,6 +151,9 @@ class Result:
     dataset: str
     trials: int
     left_out: list[Left]
+    #: Corrections made to the data before the comparison: a trial's time stamps put back on
+    #: the sensor's nominal rate (``{"file", "clock_error"}``, the fraction they ran fast).
+    corrections: list[dict[str, Any]]
     repeatability: dict[str, dict[str, dict[str, float]]]
     repeatability_source: dict[str, str]
     gap_before: GapSummary
@@ -200,6 +203,7 @@ class Result:
             "dataset": self.dataset,
             "trials": self.trials,
             "left_out": [asdict(x) for x in self.left_out],
+            "corrections": self.corrections,
             "excluded_effects": self.excluded_effects,
             "runs": self.runs,
             "wall_time": self.wall_time,
@@ -933,6 +937,8 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
                for i, p in enumerate(trials)]
     return Result(
         dataset=str(folder), trials=len(trials), left_out=left,
+        corrections=[{"file": p.file, "clock_error": p.clock_error} for p in trials
+                     if p.clock_error],
         repeatability={g: {c: {"median": float(np.sqrt(np.median(p.variance[k]))),
                                "peak": float(np.sqrt(np.max(p.variance[k])))}
                            for k, c in enumerate(CHANNELS)}

@@ -5,7 +5,12 @@ simulations put on each trial's own sample instants.
 What is left out, and why, is listed (never silently dropped): a trial the diagnosis cannot
 simulate (a free-driving replay or a braking run: not yet supported), a log that starts too
 close to the contact for a quiet baseline, one whose contact is not found, one that does not
-cover the window.
+cover the window, one whose time stamps run far from the sensor's nominal rate.
+
+A log whose time stamps run a little fast or slow against the sensor's nominal rate (a logger
+clock off by a percent or two) is put back on the sensor's time base and the correction is
+recorded (:attr:`Prepared.clock_error`): a stretched time axis shifts every later event, and no
+physical effect of the library may absorb it.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rough_terrain_env.field import LoadedDataset
+from rough_terrain_env.field.summary import RATE_TOLERANCE
 from rough_terrain_env.sim2real import events
 from rough_terrain_env.sim2real.model import LEAD_TIME, TrialRun
 
@@ -30,6 +36,11 @@ CHANNELS = ("ax", "ay", "az")
 CONTACT_WINDOW = (-0.01, 0.03)
 MAX_SHIFT = 0.003
 SHIFT_STEP = 5.0e-5
+
+#: A trial's stamp rate further than this fraction from the sensor's nominal rate is corrected
+#: to it (a quartz clock is good to 1e-4: this is well above any sound logger's drift).
+#: ASSUMPTION: the sensor samples at its nominal rate and the logger's clock stamps the samples.
+CLOCK_TOLERANCE = 0.002
 
 
 @dataclass(frozen=True)
@@ -60,6 +71,9 @@ class Prepared:
     onset: float
     threshold: float
     rotation: FloatArray
+    #: The fraction by which the log's time stamps ran fast against the sensor's nominal rate
+    #: (0: within :data:`CLOCK_TOLERANCE`, or no nominal rate given); ``tau`` is corrected.
+    clock_error: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -78,11 +92,23 @@ def _group(spec_group: str | None, obstacle: str, speed: float) -> str:
     return f"{obstacle}@{round(2 * speed) / 2:.1f}"
 
 
+def stamp_error(t: FloatArray, nominal_rate: float) -> float:
+    """The fraction by which the time stamps ``t`` run fast against ``nominal_rate``: their
+    mean interval, gaps (intervals over 1.5 times the median) aside, times the rate, less 1.
+    The mean, not the median, so that stamps quantised to a coarse tick still resolve it."""
+    d = np.diff(t)
+    if d.size == 0:
+        return 0.0
+    d = d[d < 1.5 * float(np.median(d))]
+    return float(d.mean()) * nominal_rate - 1.0 if d.size else 0.0
+
+
 def prepare(data: LoadedDataset, settings: Settings) -> tuple[list[Prepared], list[Left]]:
     """The trials of ``data`` ready for comparison, and those left out."""
     kept: list[Prepared] = []
     left = [Left(e.spec.file, e.reason) for e in data.excluded]
     rot = data.manifest.sensor.rotation()
+    nominal_rate = data.manifest.sensor.sample_rate_hz
     w0, w1 = settings.window
     for k, trial in enumerate(data.trials):
         spec = trial.spec
@@ -91,6 +117,16 @@ def prepare(data: LoadedDataset, settings: Settings) -> tuple[list[Prepared], li
                              "diagnosis compares bump and ramp traversals"))
             continue
         t = np.asarray(trial.t, dtype=np.float64)
+        clock = 0.0 if nominal_rate is None else stamp_error(t, nominal_rate)
+        if abs(clock) > RATE_TOLERANCE:
+            left.append(Left(spec.file, f"its time stamps run {clock:+.1%} against the sensor's "
+                             f"nominal {nominal_rate:g} Hz: beyond {RATE_TOLERANCE:.0%} the "
+                             "stated rate itself is in doubt, so no correction is made"))
+            continue
+        if abs(clock) > CLOCK_TOLERANCE:
+            t = t[0] + (t - t[0]) / (1.0 + clock)
+        else:
+            clock = 0.0
         x = trial.accel_body(rot).T.astype(np.float64)
         n_base = int(np.searchsorted(t, settings.baseline_time))
         if n_base < 8:
@@ -117,7 +153,7 @@ def prepare(data: LoadedDataset, settings: Settings) -> tuple[list[Prepared], li
         kept.append(Prepared(k, spec.file, _group(spec.group, spec.obstacle,
                                                   spec.approach_speed),
                              spec.obstacle, float(spec.approach_speed), tau[sel],
-                             x[:, sel], float(on), float(threshold), rot))
+                             x[:, sel], float(on), float(threshold), rot, clock))
     return kept, left
 
 

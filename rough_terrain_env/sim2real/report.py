@@ -38,6 +38,16 @@ def verdict(result: Result) -> str:
             "repeatability allows, after retuning the factors")
 
 
+def _corrections(result: Result) -> list[str]:
+    """One line per group of trials whose time stamps were put back on the sensor's rate."""
+    if not result.corrections:
+        return []
+    errors = [c["clock_error"] for c in result.corrections]
+    return [f"  time stamps of {len(errors)} trials ran {min(errors):+.2%} to {max(errors):+.2%} "
+            "against the sensor's nominal rate (a logger clock): put back on the sensor's "
+            "rate before the comparison"]
+
+
 def format_text(result: Result) -> str:
     """A plain-text summary for the terminal."""
     def g(x: GapSummary) -> str:
@@ -45,6 +55,7 @@ def format_text(result: Result) -> str:
 
     lines = [f"dataset {result.dataset}: {result.trials} trials"
              + (f", {len(result.left_out)} left out" if result.left_out else ""),
+             *_corrections(result),
              "gap (repeatability units, 0 = as close as the repeats allow):",
              f"  nominal model, all trials    {g(result.gap_before)}",
              f"  factors refitted, held out   {g(result.gap_control)}",
@@ -201,6 +212,8 @@ def write(result: Result, out: str | Path, dataset: str | Path) -> Path:
         md.append(f"| {ch} | {rated(v, 'iso18571_rating', '.3f')} | "
                   f"{rated(v, 'sprague_geers_magnitude', '+.3f')} | "
                   f"{rated(v, 'sprague_geers_phase', '.3f')} |")
+    if result.corrections:
+        md += ["", "## Corrections", ""] + [f"- {line.strip()}" for line in _corrections(result)]
     md += ["", "## Figures", ""]
     md += [f"![{cap}]({name})\n\n{cap}.\n" for name, cap in figs]
     if result.left_out:
