@@ -66,7 +66,8 @@ def test_config_errors_name_the_key(tmp_path):
     for sets, needle in ((["bogus=1"], "'bogus'"), (["evaluation.bogus=1"], "evaluation.bogus"),
                          (['train_levels=["x"]'], "unknown level 'x'"),
                          (['algo="DQN"'], "algo"), (["seed=-1"], "seed"),
-                         (["num_envs=0"], "num_envs")):
+                         (["num_envs=0"], "num_envs"), (["initial_action=[1.5, 0.0]"],
+                                                         "initial_action")):
         with pytest.raises(train.ConfigError, match=needle):
             train.load_config(path, sets)
     bad = tmp_path / "bad.toml"
@@ -198,3 +199,24 @@ def test_env_config_reaches_every_training_group_over_its_level():
             assert kwargs["config"][key] == value
     # The levels themselves are untouched (the evaluations use them as they are).
     assert "rewards" not in benchmark.level(cfg["env_id"], "hardest").env_kwargs()["config"]
+
+
+@pytest.mark.parametrize("algo", ["PPO", "SAC"])
+def test_initial_action_starts_the_policy_at_a_fixed_controller(algo):
+    from stable_baselines3 import PPO, SAC
+
+    cfg = train.load_config(ROOT / "training" / "configs" / f"ramp_{algo.lower()}.toml",
+                            [*QUICK, "num_envs=4"])
+    env = train.make_env(cfg)
+    try:
+        model = {"PPO": PPO, "SAC": SAC}[algo]("MlpPolicy", env, seed=0, device="cpu")
+        obs = np.random.default_rng(1).normal(size=(32, *env.observation_space.shape))
+        before, _ = model.predict(obs, deterministic=True)
+        assert np.ptp(before, axis=0).max() > 1e-3  # SB3's own start depends on the state
+        train.set_initial_action(model, [1.0, -0.25])
+        after, _ = model.predict(obs, deterministic=True)
+        np.testing.assert_allclose(after, np.tile([1.0, -0.25], (32, 1)), atol=5e-3)
+        with pytest.raises(train.ConfigError, match="expected 2 values"):
+            train.set_initial_action(model, [1.0])
+    finally:
+        env.close()

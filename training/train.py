@@ -11,9 +11,10 @@ on the benchmark suite's levels and a progress bar.
 
 A config (TOML; ``training/configs/<task>_<algo>.toml``) names the environment, the algorithm,
 the budget and seed, the benchmark levels the sub-environments train on (split evenly over
-them), settings merged into the training environments' configuration (``env_config``: reward
-weights, say; the evaluations use the levels as they are), observation/reward normalisation,
-the algorithm's hyperparameters, and how often to checkpoint and evaluate; any key can be
+them), an optional warm start of the policy's mean action (``initial_action``), settings
+merged into the training environments' configuration (``env_config``: reward weights, say;
+the evaluations use the levels as they are), observation/reward normalisation, the
+algorithm's hyperparameters, and how often to checkpoint and evaluate; any key can be
 overridden with ``--set key=value`` (TOML values, dotted keys: ``--set
 hyperparameters.learning_rate=1e-4``).
 
@@ -72,6 +73,7 @@ DEFAULTS: dict[str, Any] = {
     "device": "cpu",
     "torch_threads": 1,
     "train_levels": ["nominal"],
+    "initial_action": [],
     "env_config": {},
     "normalize": {"obs": True, "reward": True, "clip_obs": 10.0, "gamma": 0.99},
     "hyperparameters": {},
@@ -180,6 +182,34 @@ def check_config(cfg: dict[str, Any]) -> None:
                               f"{every!r}")
     if not isinstance(cfg["evaluation"]["episodes"], int) or cfg["evaluation"]["episodes"] < 1:
         raise ConfigError("evaluation.episodes: expected an integer >= 1")
+    init = cfg["initial_action"]
+    if not isinstance(init, list) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and -1.0 <= v <= 1.0
+            for v in init):
+        raise ConfigError(f"initial_action: expected a list of numbers in [-1, 1] (empty: the "
+                          f"algorithm's own start), got {init!r}")
+
+
+def set_initial_action(model: Any, action: list[float]) -> None:
+    """Starts the policy's mean action at ``action`` in every state: a warm start from a
+    fixed controller (full throttle, say) that training then improves on.
+
+    The output layer's weights are zeroed and its bias set (PPO's Gaussian mean directly;
+    SAC's through the tanh squash, clipped to ±0.995 so that the pre-squash value is finite).
+    """
+    import torch
+
+    dim = int(model.action_space.shape[0])
+    if len(action) != dim:
+        raise ConfigError(f"initial_action: expected {dim} values (the action space's size), "
+                          f"got {len(action)}")
+    target = torch.tensor(action, dtype=torch.float32)
+    layer = model.policy.action_net if hasattr(model.policy, "action_net") else model.actor.mu
+    if not hasattr(model.policy, "action_net"):
+        target = torch.atanh(target.clamp(-0.995, 0.995))
+    with torch.no_grad():
+        layer.weight.zero_()
+        layer.bias.copy_(target)
 
 
 def train_groups(cfg: dict[str, Any]) -> list[tuple[int, dict[str, Any]]]:
@@ -407,6 +437,8 @@ def train(cfg: dict[str, Any], out: Path, *, resume: bool = False, force: bool =
                          policy_kwargs=dict(cfg["policy_kwargs"]) or None,
                          tensorboard_log=str(out / "tb") if tensorboard else None,
                          **cfg["hyperparameters"])
+        if cfg["initial_action"]:
+            set_initial_action(model, [float(v) for v in cfg["initial_action"]])
     if not tensorboard:
         # No outputs; SB3's default logger would make an empty SB3-<date> folder in /tmp.
         from stable_baselines3.common.logger import Logger
