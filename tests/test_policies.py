@@ -12,6 +12,9 @@ from rough_terrain_env.analysis import benchmark
 from rough_terrain_env.analysis import controllers as ctl
 
 POLICIES = sorted((Path(__file__).resolve().parents[1] / "training" / "policies").glob("*.zip"))
+#: Episodes of the check: the suite's own level size. A 95 % interval on 80 episodes spans
+#: about +-0.1, wider than half the ramp's lead where success is capped near 70 %.
+EPISODES = 200
 ENV_OF = {"braking": "Braking-v0", "turning": "Turning-v0", "bump": "Bump-v0",
           "ramp": "Ramp-v0", "ditch": "Ditch-v0"}
 
@@ -28,7 +31,7 @@ def test_a_shipped_policy_beats_its_baseline_on_unseen_episodes(path: Path) -> N
     env_id = "RoughTerrain/" + ENV_OF[path.stem.partition("_")[0]]
     policy = ctl.load_policy(path)
     base = ctl.baseline(env_id)
-    result = benchmark.run(env_id, [base, policy], level_names=["hardest"], episodes=80,
+    result = benchmark.run(env_id, [base, policy], level_names=["hardest"], episodes=EPISODES,
                            seed=424242)
     score = {r.score.controller: r.score for r in result.results}
     assert benchmark.beats(score[policy.name], score[base.name]), score
