@@ -857,6 +857,7 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
 
     # Greedy: the best accepted effect, then others while they still help held out.
     accepted_names: list[str] = []
+    reported_control = control
     final = control
     final_theta = theta_c
     best_first = next((a for a in attributions if a.accepted), None)
@@ -882,8 +883,9 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
         attributions = [replace(a, params=polished[a.effect]) if a.effect in polished else a
                         for a in attributions]
         # The gap the effects close is reported against a control with the same budget.
-        gap_control = _summary(eng, _refit_factors(eng, {}, jac, theta0, specs, polished=True,
-                                                   resume=control).test or [], te, opts)
+        reported_control = _refit_factors(eng, {}, jac, theta0, specs, polished=True,
+                                          resume=control)
+        gap_control = _summary(eng, reported_control.test or [], te, opts)
     gap_after = _summary(eng, final.test or [], te, opts)
     # In the final model or not: a candidate that passes alone but is not needed once the
     # accepted ones are in says so.
@@ -918,7 +920,9 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
                    or worst_cell > opts.unexplained_cell)
     unexplained_cells: list[Cell] = []
     if unexplained:
-        f_excess, f_phases = _cell_excess(eng, final.test or [], te)
+        # Where the factors alone cannot follow the trials: partial effects are stand-ins as
+        # often as parts of the cause, and what they absorb moves the cells off the cause's.
+        f_excess, f_phases = _cell_excess(eng, reported_control.test or [], te)
         unexplained_cells = _flag(f_excess, f_phases, eng.dt, opts)[:5]
     # Effects that pass but leave the gap unexplained are partial: substitutes for the cause
     # as often as parts of it (a drive latency and a battery sag stand in for a constant
