@@ -220,3 +220,37 @@ def test_initial_action_starts_the_policy_at_a_fixed_controller(algo):
             train.set_initial_action(model, [1.0])
     finally:
         env.close()
+
+
+def _curves_module():
+    spec = importlib.util.spec_from_file_location("rt_curves", ROOT / "training" / "curves.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_curves_of_runs_of_different_tasks_share_panels_by_level_place(tmp_path):
+    curves = _curves_module()
+
+    def run(name, levels, scores):
+        folder = tmp_path / name
+        folder.mkdir()
+        rows = [{"steps": 1000 * (k + 1), "mean_score": float(np.mean(s)),
+                 "levels": {lv: {"score": v} for lv, v in zip(levels, s, strict=True)}}
+                for k, s in enumerate(scores)]
+        (folder / "evaluations.jsonl").write_text("\n".join(json.dumps(r) for r in rows))
+        return folder
+
+    runs = {r.name: curves.load(r) for r in (
+        run("braking_ppo", ["nominal", "rough-fast", "hardest"],
+            [[0.5, 0.2, 0.1], [0.9, 0.6, 0.3]]),
+        run("bump_ppo", ["nominal", "fast", "hardest"], [[1.0, 0.9, 0.4]]))}
+    assert curves.columns(runs) == ["nominal", "rough-fast / fast", "hardest"]
+    table = curves.markdown(runs)
+    assert "| braking_ppo | 2,000 | 0.90 | 0.60 | 0.30 | 0.60 |" in table
+    assert "| bump_ppo | 1,000 | 1.00 | 0.90 | 0.40 | 0.77 |" in table
+    assert curves.figure(runs, tmp_path / "c.png").stat().st_size > 0
+    runs["short"] = curves.load(run("short", ["nominal"], [[1.0]]))
+    with pytest.raises(SystemExit, match="different numbers of levels"):
+        curves.columns(runs)
