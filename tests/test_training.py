@@ -17,15 +17,16 @@ from rough_terrain_env.cli import main  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _train_module():
-    spec = importlib.util.spec_from_file_location("rt_train", ROOT / "training" / "train.py")
+def _script(name):
+    """A script of training/ as a module (the folder is not a package)."""
+    spec = importlib.util.spec_from_file_location(f"rt_{name}", ROOT / "training" / f"{name}.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
-train = _train_module()
+train = _script("train")
 
 #: A small, fast version of the shipped configs: the nominal level only, small networks.
 QUICK = ['train_levels=["nominal"]', "policy_kwargs.net_arch=[64, 64]", "torch_threads=1"]
@@ -222,16 +223,8 @@ def test_initial_action_starts_the_policy_at_a_fixed_controller(algo):
         env.close()
 
 
-def _curves_module():
-    spec = importlib.util.spec_from_file_location("rt_curves", ROOT / "training" / "curves.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_curves_of_runs_of_different_tasks_share_panels_by_level_place(tmp_path):
-    curves = _curves_module()
+    curves = _script("curves")
 
     def run(name, levels, scores):
         folder = tmp_path / name
