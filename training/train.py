@@ -204,8 +204,9 @@ def set_initial_action(model: Any, action: list[float]) -> None:
         raise ConfigError(f"initial_action: expected {dim} values (the action space's size), "
                           f"got {len(action)}")
     target = torch.tensor(action, dtype=torch.float32)
-    layer = model.policy.action_net if hasattr(model.policy, "action_net") else model.actor.mu
-    if not hasattr(model.policy, "action_net"):
+    gaussian = hasattr(model.policy, "action_net")  # PPO; SAC's actor squashes its mean
+    layer = model.policy.action_net if gaussian else model.actor.mu
+    if not gaussian:
         target = torch.atanh(target.clamp(-0.995, 0.995))
     with torch.no_grad():
         layer.weight.zero_()

@@ -39,7 +39,8 @@ def verdict(result: Result) -> str:
 
 
 def _corrections(result: Result) -> list[str]:
-    """One line per group of trials whose time stamps were put back on the sensor's rate."""
+    """The line naming how many trials' time stamps were put back on the sensor's rate, and by
+    how much (none when no trial's were)."""
     if not result.corrections:
         return []
     errors = [c["clock_error"] for c in result.corrections]
