@@ -44,7 +44,8 @@ def _corrections(result: Result) -> list[str]:
     if not result.corrections:
         return []
     errors = [c["clock_error"] for c in result.corrections]
-    return [f"  time stamps of {len(errors)} trials ran {min(errors):+.2%} to {max(errors):+.2%} "
+    lo, hi = f"{min(errors):+.2%}", f"{max(errors):+.2%}"
+    return [f"  time stamps of {len(errors)} trials ran {lo if lo == hi else f'{lo} to {hi}'} "
             "against the sensor's nominal rate (a logger clock): put back on the sensor's "
             "rate before the comparison"]
 
