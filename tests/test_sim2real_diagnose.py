@@ -65,6 +65,8 @@ def test_a_left_out_cause_stays_unexplained_in_its_channel(throttle_data: Path) 
     assert r.accepted == []
     assert r.unexplained
     assert any(c.channel == "ax" and c.window[0] >= 0.0 for c in r.unexplained_cells[:3])
+    # The cause is common to the repeats: 0.61 of the residual over the sets (no effect: -0.02).
+    assert np.mean(list(r.systematic_share.values())) > 0.4
 
 
 def test_data_without_an_effect_get_no_attribution(tmp_path: Path) -> None:
@@ -73,6 +75,8 @@ def test_data_without_an_effect_get_no_attribution(tmp_path: Path) -> None:
     r = diagnose.diagnose(out, exclude=_others())
     assert r.accepted == []
     assert not r.unexplained
+    assert set(r.systematic_share) == {"bump-low", "bump-mid", "bump-high"}
+    assert np.mean(list(r.systematic_share.values())) < 0.2
 
 
 def test_bad_trials_are_left_out_by_name_and_too_few_is_an_error(throttle_data: Path,

@@ -1,12 +1,12 @@
-"""Event detection and cell decomposition of the sim-to-real diagnosis, on signals whose
-answer is known."""
+"""Event detection, cell decomposition and the systematic share of the sim-to-real diagnosis,
+on signals whose answer is known."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from rough_terrain_env.sim2real import cells, events
+from rough_terrain_env.sim2real import cells, events, gap
 
 
 def test_baseline_scale_is_the_noise_sigma_and_ignores_a_trend():
@@ -116,3 +116,16 @@ def test_bootstrap_interval_covers_the_mean_and_is_deterministic():
     m, lo, hi = gap.bootstrap_mean(v, seed=1)
     assert lo < m < hi and hi - lo == pytest.approx(2 * 1.96 * 0.5 / np.sqrt(200), rel=0.2)
     assert gap.bootstrap_mean(v, seed=1) == (m, lo, hi)
+
+
+def test_systematic_share_separates_a_common_departure_from_scatter() -> None:
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 1.0, 400)
+    scatter = rng.normal(size=(6, 3, t.size))
+    common = np.sin(2 * np.pi * 3 * t)[None, None, :] * np.ones((6, 3, 1))
+    assert abs(gap.systematic_share(scatter)) < 0.05
+    assert gap.systematic_share(common) == pytest.approx(1.0)
+    # Equal energies common and trial to trial: half of it.
+    assert gap.systematic_share(common * np.sqrt(2) + scatter) == pytest.approx(0.5, abs=0.08)
+    with pytest.raises(ValueError, match="n >= 2 trials"):
+        gap.systematic_share(scatter[:1])

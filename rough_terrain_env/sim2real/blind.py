@@ -146,6 +146,8 @@ class CaseScore:
     wall_time: float
     #: The diagnosis's error, for a case it could not finish.
     error: str | None = None
+    #: The mean over sets of the diagnosis's ``systematic_share``.
+    systematic_share: float | None = None
 
 
 def _true_effects(truth: dict[str, Any]) -> dict[str, float]:
@@ -185,6 +187,8 @@ def score_case(seed: int, klass: str, folder: Path, truth: dict[str, Any], resul
                            if result.accepted and result.accepted[0] in s), [])
     s = CaseScore(seed, klass, true_names, list(result.accepted), list(amb),
                   bool(result.unexplained), None, None, None, None, None, None, None, wall)
+    shares = list(result.systematic_share.values())
+    s.systematic_share = float(np.mean(shares)) if shares else None
     if klass == "none":
         s.false_attribution = bool(result.accepted)
     elif klass == "fault":

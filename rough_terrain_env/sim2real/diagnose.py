@@ -171,6 +171,10 @@ class Result:
     parameter_drift: list[dict[str, Any]]
     unexplained: bool
     unexplained_cells: list[Cell]
+    #: Per set, the share of the refitted factors' held-out residual common to the set's
+    #: trials (:func:`~rough_terrain_env.sim2real.gap.systematic_share`; sets with two or
+    #: more held-out trials): reported, not yet part of the verdict.
+    systematic_share: dict[str, float]
     literature: dict[str, Any]
     runs: int
     wall_time: float
@@ -195,6 +199,7 @@ class Result:
             "partial": self.partial,
             "confounded": self.confounded,
             "unexplained_cells": [asdict(c) for c in self.unexplained_cells],
+            "systematic_share": self.systematic_share,
             "gap_control": gs(self.gap_control),
             "timing_error_ms": self.timing_error_ms,
             "repeatability": self.repeatability,
@@ -397,6 +402,21 @@ def _cell_excess(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
     counts 0 for it."""
     energy, expected, ref_phases = _cell_energies(engine, traces, idx)
     return np.nan_to_num(energy - expected).sum(axis=0) / len(idx), ref_phases
+
+
+def _systematic(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
+                ) -> dict[str, float]:
+    """:func:`gap.systematic_share` of each set's residuals (repeatability units, on its
+    first trial's instants), for sets with two or more of ``idx``."""
+    by_set: dict[str, list[FloatArray]] = {}
+    grids: dict[str, FloatArray] = {}
+    for tr, i in zip(traces, idx, strict=True):
+        p = engine.trials[i]
+        r = (p.x - tr.x) / np.sqrt(engine.scale(i))
+        grid = grids.setdefault(p.group, p.tau)
+        by_set.setdefault(p.group, []).append(gap.on_grid(p.tau, r, grid))
+    return {g: round(gap.systematic_share(np.array(rs)), 4)
+            for g, rs in sorted(by_set.items()) if len(rs) >= 2}
 
 
 def _worst_cell(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int],
@@ -952,7 +972,8 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
         attribution=attributions, accepted=accepted_names, partial=partial,
         ambiguous=ambiguous,
         not_testable=not_testable, confounded=confounded, parameter_drift=drift,
-        unexplained=unexplained, unexplained_cells=unexplained_cells, literature=literature,
+        unexplained=unexplained, unexplained_cells=unexplained_cells,
+        systematic_share=_systematic(eng, reported_control.test or [], te), literature=literature,
         runs=model.runs, wall_time=time.perf_counter() - start,
         options=_options_dict(opts), excluded_effects=sorted(set(exclude)), traces=records)
 

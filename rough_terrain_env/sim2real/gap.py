@@ -13,7 +13,9 @@ Definitions (per trial i, channel c, over the analysis window of N samples at in
   0 means the simulation is as close to the trial, instant by instant, as the set's trials are
   to their mean (a model that gets each trial's speed right does a little better: negative
   values), 1 means twice the mean-square residual the repeatability allows;
-- dataset gap: the mean of ``g_i`` over the trials, with a bootstrap interval over trials.
+- dataset gap: the mean of ``g_i`` over the trials, with a bootstrap interval over trials;
+- systematic share of a set's residuals (:func:`systematic_share`): how much of the residual
+  energy is common to the set's trials rather than trial to trial.
 
 Where there are no repeats (a set of one), ``s²`` falls back to the declared or estimated
 sensor noise variance, and the report says so.
@@ -118,6 +120,27 @@ def normalised_gap(data: FloatArray, sim: FloatArray, variance: FloatArray) -> F
         v = v[:, None]
     d = np.asarray(data, dtype=np.float64) - np.asarray(sim, dtype=np.float64)
     return np.mean(d * d / v, axis=-1) - 1.0
+
+
+def systematic_share(residuals: FloatArray) -> float:
+    """The share of a set's residual energy common to its trials: ``(sum m² - sum v / n) /
+    sum mean_i r_i²`` over channels and instants, with ``r`` the residuals of the set's n
+    trials (n x channels x time, on one grid, in repeatability units), ``m`` their mean and
+    ``v`` their variance (ddof 1) at each instant.
+
+    About 0 when the residuals are independent across trials (noise, nuisances), 1 when every
+    trial departs the same way (a cause the model lacks): the gap alone cannot tell the two
+    apart, and the mean over n trials has n times the power to see the second."""
+    r = np.asarray(residuals, dtype=np.float64)
+    if r.ndim != 3 or r.shape[0] < 2:
+        raise ValueError(f"systematic_share: expected n >= 2 trials x channels x time, got "
+                         f"shape {r.shape}")
+    total = float(np.mean(r * r, axis=0).sum())
+    if total <= 0.0:
+        return 0.0
+    m = r.mean(axis=0)
+    v = r.var(axis=0, ddof=1)
+    return float((np.sum(m * m) - np.sum(v) / r.shape[0]) / total)
 
 
 def bootstrap_mean(values: FloatArray, *, level: float = 0.95, resamples: int = 2000,

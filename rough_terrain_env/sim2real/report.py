@@ -66,6 +66,10 @@ def format_text(result: Result) -> str:
     for c in result.localization[:5]:
         lines.append(f"  {c.share:5.1%}  {c.channel} {c.phase:13s} {c.window[0]:+.3f}.."
                      f"{c.window[1]:+.3f} s {c.band[0]:.0f}-{c.band[1]:.0f} Hz")
+    if result.systematic_share:
+        shares = list(result.systematic_share.values())
+        lines.append(f"residual common to a set's trials (refitted factors, held out): "
+                     f"{min(shares):.2f} to {max(shares):.2f} over {len(shares)} sets")
     lines.append("candidates (held-out gain over the refitted factors, interval):")
     for a in result.attribution:
         mark = "*" if a.accepted else " "
