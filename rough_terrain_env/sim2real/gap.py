@@ -129,8 +129,8 @@ def systematic_share(residuals: FloatArray) -> float:
     ``v`` their variance (ddof 1) at each instant.
 
     About 0 when the residuals are independent across trials (noise, nuisances), 1 when every
-    trial departs the same way (a cause the model lacks): the gap alone cannot tell the two
-    apart, and the mean over n trials has n times the power to see the second."""
+    trial departs the same way (a cause the model lacks). The gap alone cannot tell the two
+    apart; the mean over n trials shrinks the scatter's energy n-fold and not the shared part."""
     r = np.asarray(residuals, dtype=np.float64)
     if r.ndim != 3 or r.shape[0] < 2:
         raise ValueError(f"systematic_share: expected n >= 2 trials x channels x time, got "
