@@ -95,7 +95,9 @@ def _group(spec_group: str | None, obstacle: str, speed: float) -> str:
 def stamp_error(t: FloatArray, nominal_rate: float) -> float:
     """The fraction by which the time stamps ``t`` run fast against ``nominal_rate``: their
     mean interval, gaps (intervals over 1.5 times the median) aside, times the rate, less 1.
-    The mean, not the median, so that stamps quantised to a coarse tick still resolve it."""
+    The mean, not the median, so that stamps quantised to a coarse tick still resolve it; 1.5,
+    not the field check's 2.5 periods, so that one dropped sample is a gap here too. Counting
+    a gap's periods instead loses a period per gap when the median itself is one tick off."""
     d = np.diff(t)
     if d.size == 0:
         return 0.0
