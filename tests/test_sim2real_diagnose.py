@@ -65,8 +65,8 @@ def test_a_left_out_cause_stays_unexplained_in_its_channel(throttle_data: Path) 
     assert r.accepted == []
     assert r.unexplained
     assert any(c.channel == "ax" and c.window[0] >= 0.0 for c in r.unexplained_cells[:3])
-    # The cause is common to the repeats: 0.61 of the residual over the sets (no effect: -0.02).
-    assert np.mean(list(r.systematic_share.values())) > 0.4
+    # The cause is common to the repeats.
+    assert r.systematic_gap.interval[0] > diagnose.Options().unexplained_systematic
 
 
 def test_data_without_an_effect_get_no_attribution(tmp_path: Path) -> None:
@@ -75,8 +75,9 @@ def test_data_without_an_effect_get_no_attribution(tmp_path: Path) -> None:
     r = diagnose.diagnose(out, exclude=_others())
     assert r.accepted == []
     assert not r.unexplained
-    assert set(r.systematic_share) == {"bump-low", "bump-mid", "bump-high"}
-    assert np.mean(list(r.systematic_share.values())) < 0.2
+    assert set(r.systematic_gap.per_set) == {"bump-low", "bump-mid", "bump-high"}
+    lo, hi = r.systematic_gap.interval
+    assert lo < 0.0 < hi
 
 
 def test_bad_trials_are_left_out_by_name_and_too_few_is_an_error(throttle_data: Path,
@@ -242,17 +243,22 @@ def test_a_logger_clock_is_corrected_not_attributed(tmp_path: Path) -> None:
 def test_out_of_library_cases_are_scored_where_their_effect_is_testable() -> None:
     from rough_terrain_env.sim2real import blind
 
-    def case(testable: bool, accepted: list[str], unexplained: bool,
-             right: bool) -> blind.CaseScore:
-        return blind.CaseScore(1, "out_of_library", ["x"], accepted, [], unexplained, None, None,
-                               None, None, testable, right, bool(accepted), 1.0)
+    def case(testable: bool, accepted: list[str], unexplained: bool, right: bool,
+             lookalike: bool | None = None) -> blind.CaseScore:
+        s = blind.CaseScore(1, "out_of_library", ["x"], accepted, [], unexplained, None, None,
+                            None, None, testable, right, bool(accepted), 1.0)
+        s.lookalike = lookalike
+        return s
 
-    s = blind.summarise([case(True, [], True, True), case(True, ["y"], False, False),
-                         case(False, [], False, False), case(False, ["z"], False, False)])
+    s = blind.summarise([case(True, [], True, True), case(True, ["y"], False, False, True),
+                         case(True, ["w"], False, False, False),
+                         case(False, [], False, False), case(False, ["z"], False, False, True)])
     ol = s["out_of_library"]
-    assert (ol["cases"], ol["testable"]) == (4, 2)
-    assert ol["kept_unexplained"] == {"rate": 0.5, "n": 2}
-    assert ol["right_cells"] == {"rate": 0.5, "n": 2}
-    assert ol["kept_unexplained_all"] == {"rate": 0.25, "n": 4}
+    assert (ol["cases"], ol["testable"]) == (5, 3)
+    assert ol["kept_unexplained"] == {"rate": 1 / 3, "n": 3}
+    assert ol["right_cells"] == {"rate": 1 / 3, "n": 3}
+    assert ol["kept_unexplained_all"] == {"rate": 0.2, "n": 5}
     assert ol["attributed_not_testable"] == {"rate": 0.5, "n": 2}
-    assert "2 testable of 4" in blind.format_text({**s, "checks": {}})
+    # A stand-in counts as a miss, and is named apart.
+    assert ol["attributed_to_lookalike"] == {"rate": 1 / 3, "n": 3}
+    assert "3 testable of 5" in blind.format_text({**s, "checks": {}})

@@ -1,4 +1,4 @@
-"""Event detection, cell decomposition and the systematic share of the sim-to-real diagnosis,
+"""Event detection, cell decomposition and the systematic gap of the sim-to-real diagnosis,
 on signals whose answer is known."""
 
 from __future__ import annotations
@@ -118,14 +118,24 @@ def test_bootstrap_interval_covers_the_mean_and_is_deterministic():
     assert gap.bootstrap_mean(v, seed=1) == (m, lo, hi)
 
 
-def test_systematic_share_separates_a_common_departure_from_scatter() -> None:
+def test_systematic_gap_measures_a_common_departure_whatever_the_scatter() -> None:
     rng = np.random.default_rng(3)
     t = np.linspace(0.0, 1.0, 400)
     scatter = rng.normal(size=(6, 3, t.size))
     common = np.sin(2 * np.pi * 3 * t)[None, None, :] * np.ones((6, 3, 1))
-    assert abs(gap.systematic_share(scatter)) < 0.05
-    assert gap.systematic_share(common) == pytest.approx(1.0)
-    # Equal energies common and trial to trial: half of it.
-    assert gap.systematic_share(common * np.sqrt(2) + scatter) == pytest.approx(0.5, abs=0.08)
+    assert gap.shared_energy(common) == pytest.approx(np.mean(common[0] ** 2))  # about 0.5 each
+    assert abs(gap.shared_energy(scatter).mean()) < 0.02
+    # Unbiased: nine times the scatter's energy moves the estimate, not its mean.
+    for k in (1.0, 3.0):
+        s = gap.systematic_gap({"a": common + k * scatter, "b": common - k * scatter[::-1]})
+        assert s.interval[0] < 0.5 < s.interval[1]
+        assert s.value == pytest.approx(0.5, abs=0.05 * k)
+    null = gap.systematic_gap({"a": scatter, "b": 3.0 * scatter[::-1]})
+    assert null.interval[0] < 0.0 < null.interval[1]
+    # A set of one trial says nothing about what the repeats share.
+    single = gap.systematic_gap({"a": common + scatter, "lone": 5.0 + scatter[:1]})
+    assert set(single.per_set) == {"a"}
     with pytest.raises(ValueError, match="n >= 2 trials"):
-        gap.systematic_share(scatter[:1])
+        gap.shared_energy(scatter[:1])
+    with pytest.raises(ValueError, match="no set with two or more trials"):
+        gap.systematic_gap({"lone": scatter[:1]})

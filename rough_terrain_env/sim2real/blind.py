@@ -146,8 +146,12 @@ class CaseScore:
     wall_time: float
     #: The diagnosis's error, for a case it could not finish.
     error: str | None = None
-    #: The mean over sets of the diagnosis's ``systematic_share``.
-    systematic_share: float | None = None
+    #: The diagnosis's systematic gap and its lower bound.
+    systematic_gap: tuple[float, float] | None = None
+    #: Out of library and attributed: the accepted effects follow the held-out trials as
+    #: closely as the true effect does (their per-trial gaps' paired difference is not
+    #: significantly above 0): a stand-in these data cannot tell from the cause.
+    lookalike: bool | None = None
 
 
 def _true_effects(truth: dict[str, Any]) -> dict[str, float]:
@@ -178,7 +182,7 @@ def _true_cell(truth: dict[str, Any], folder: Path, opts: Any) -> tuple[str, tup
 def score_case(seed: int, klass: str, folder: Path, truth: dict[str, Any], result: Any,
                opts: Any, wall: float) -> CaseScore:
     """Scores one diagnosed case against its truth."""
-    from rough_terrain_env.sim2real import twin
+    from rough_terrain_env.sim2real import gap, twin
     from rough_terrain_env.sim2real.diagnose import heldout_gap
 
     kinds = {e["name"]: e["kind"] for e in twin.effect_registry()}
@@ -187,8 +191,7 @@ def score_case(seed: int, klass: str, folder: Path, truth: dict[str, Any], resul
                            if result.accepted and result.accepted[0] in s), [])
     s = CaseScore(seed, klass, true_names, list(result.accepted), list(amb),
                   bool(result.unexplained), None, None, None, None, None, None, None, wall)
-    shares = list(result.systematic_share.values())
-    s.systematic_share = float(np.mean(shares)) if shares else None
+    s.systematic_gap = (result.systematic_gap.value, result.systematic_gap.interval[0])
     if klass == "none":
         s.false_attribution = bool(result.accepted)
     elif klass == "fault":
@@ -198,7 +201,8 @@ def score_case(seed: int, klass: str, folder: Path, truth: dict[str, Any], resul
     tests = len(kinds) - len(set(result.excluded_effects) - set(true_names))
     if klass == "in_library":
         true = truth["case"]["effects"][0]
-        g_true, g_control, s.testable = heldout_gap(folder, _true_effects(truth), opts, tests)
+        known = heldout_gap(folder, _true_effects(truth), opts, tests)
+        s.testable = known.passes
         s.top1 = bool(result.accepted) and result.accepted[0] == true["name"]
         s.in_ambiguity = s.top1 or true["name"] in amb
         fitted = next((a for a in result.attribution if a.effect == true["name"]), None)
@@ -206,17 +210,31 @@ def score_case(seed: int, klass: str, folder: Path, truth: dict[str, Any], resul
             errs = [abs(fitted.params[k] - v) / max(abs(v), 1e-12)
                     for k, v in true["params"].items()]
             s.param_error = float(np.median(errs))
-        shrink_true = g_control - g_true
+        shrink_true = known.control.value - known.with_effect.value
         shrink = result.gap_control.value - result.gap_after.value
         s.shrinkage_ratio = float(shrink / shrink_true) if shrink_true > 0 else None
     elif klass == "out_of_library":
-        # Testable as in the library class: the left-out effect, were it known, would pass
-        # the bar; otherwise its trace stays within what the field's repeatability hides, and
-        # "no significant gap" is the right answer.
-        s.testable = heldout_gap(folder, _true_effects(truth), opts, tests)[2]
+        # Testable: the departure the left-out effect leaves once the factors are refitted
+        # (the control's gap or systematic gap less the true model's) clears the unexplained
+        # verdict's bar on either scale. Below it, the effect hides in what the field's
+        # repeatability and the robot's own parameter scatter leave, and "no significant
+        # gap" is the right answer. Whether a candidate with its signature would find it
+        # (the in-library rule) is not the question here: the library lacks it.
+        known = heldout_gap(folder, _true_effects(truth), opts, tests)
+        s.testable = bool(
+            known.control.value - known.with_effect.value > opts.unexplained_gap
+            or known.systematic_control.value - known.systematic_with_effect.value
+            > opts.unexplained_systematic)
         channel, band = _true_cell(truth, folder, opts)
         kept = not result.accepted and result.unexplained
         s.false_attribution = bool(result.accepted)
+        if result.accepted:
+            files = sorted(result.gap_after.per_trial)
+            worse = np.array([result.gap_after.per_trial[f] - known.with_effect.per_trial[f]
+                              for f in files])
+            _, lo, _ = gap.bootstrap_mean(worse, level=opts.level, resamples=opts.resamples,
+                                          seed=opts.seed)
+            s.lookalike = bool(lo <= 0.0)
         cells_ = result.unexplained_cells[:3]
         s.right_cells = kept and any(c.channel == channel and tuple(c.band) == band
                                      for c in cells_)
@@ -263,7 +281,8 @@ def summarise(scores: Sequence[CaseScore]) -> dict[str, Any]:
             "kept_unexplained_all": _rate([(not s.accepted) and s.unexplained
                                            for s in by["out_of_library"]]),
             "attributed_not_testable": _rate([bool(s.accepted) for s in by["out_of_library"]
-                                              if s.testable is False])},
+                                              if s.testable is False]),
+            "attributed_to_lookalike": _rate([s.lookalike is True for s in ool_testable])},
         "fault": {"attributed_to_physical": _rate([s.false_attribution for s in by["fault"]])},
         "targets": {"false_attribution_max": 0.05, "top1_min": 0.9, "in_ambiguity_min": 0.98,
                     "param_error_max": 0.15, "shrinkage_min": 0.8,
@@ -401,8 +420,10 @@ def format_text(summary: dict[str, Any]) -> str:
         f"  no effect: false attribution {r(summary['none']['false_attribution'])} (5 %)",
         f"  out of library ({ol['testable']} testable of {ol['cases']}): kept unexplained "
         f"{r(ol['kept_unexplained'])} (80 %), right cells {r(ol['right_cells'])} (80 %); "
-        f"of all, kept unexplained {r(ol['kept_unexplained_all'])}; attributed where not "
-        f"testable {r(ol['attributed_not_testable'])}",
+        f"of the testable, attributed to a stand-in that follows the trials as the cause does "
+        f"{r(ol['attributed_to_lookalike'])}; of all, kept unexplained "
+        f"{r(ol['kept_unexplained_all'])}; attributed where not testable "
+        f"{r(ol['attributed_not_testable'])}",
         *([f"  {len(summary['errors'])} cases the diagnosis could not finish: "
             + "; ".join(f"{e['class']} {e['seed']}: {e['error']}" for e in summary["errors"])]
           if summary.get("errors") else []),

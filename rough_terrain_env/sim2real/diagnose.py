@@ -71,8 +71,12 @@ class Options:
     polish: int = 4
     #: Effects added at most.
     max_effects: int = 3
-    #: A remaining held-out gap whose lower bound is above this is "unexplained".
+    #: A remaining held-out gap whose lower bound is above this is "unexplained" ...
     unexplained_gap: float = 0.25
+    #: ... or a systematic gap whose lower bound is above this: the same quarter of the
+    #: repeatability, on the part of the residual that the repeats share (data with no
+    #: missing cause sit at 0 on it, and below 0 on the gap).
+    unexplained_systematic: float = 0.25
     #: ... or one cell's energy over the repeats' there, minus 1, has its lower bound above
     #: this.
     unexplained_cell: float = 2.0
@@ -97,13 +101,15 @@ class Options:
 
 @dataclass(frozen=True)
 class GapSummary:
-    """A held-out (or all-trial) gap: mean with its interval, per channel and per phase."""
+    """A held-out (or all-trial) gap: mean with its interval, per channel, per phase and per
+    trial (by file)."""
 
     value: float
     interval: tuple[float, float]
     per_channel: dict[str, float]
     per_phase: dict[str, float]
     trials: int
+    per_trial: dict[str, float]
 
 
 @dataclass(frozen=True)
@@ -171,10 +177,9 @@ class Result:
     parameter_drift: list[dict[str, Any]]
     unexplained: bool
     unexplained_cells: list[Cell]
-    #: Per set, the share of the refitted factors' held-out residual common to the set's
-    #: trials (:func:`~rough_terrain_env.sim2real.gap.systematic_share`; sets with two or
-    #: more held-out trials): reported, not yet part of the verdict.
-    systematic_share: dict[str, float]
+    #: The held-out residual's part common to each set's trials, of the model behind
+    #: ``gap_after`` (:func:`~rough_terrain_env.sim2real.gap.systematic_gap`).
+    systematic_gap: gap.Systematic
     literature: dict[str, Any]
     runs: int
     wall_time: float
@@ -199,7 +204,7 @@ class Result:
             "partial": self.partial,
             "confounded": self.confounded,
             "unexplained_cells": [asdict(c) for c in self.unexplained_cells],
-            "systematic_share": self.systematic_share,
+            "systematic_gap": asdict(self.systematic_gap),
             "gap_control": gs(self.gap_control),
             "timing_error_ms": self.timing_error_ms,
             "repeatability": self.repeatability,
@@ -360,7 +365,9 @@ def _summary(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int],
             e = gap.normalised_gap(p.x[:, sel], tr.x[:, sel], engine.scale(i)[:, sel])
             per_phase.setdefault(ph.name, []).append(float(e.mean()))
     return GapSummary(m, (lo, hi), {c: float(g[:, k].mean()) for k, c in enumerate(CHANNELS)},
-                      {k: float(np.mean(v)) for k, v in per_phase.items()}, len(idx))
+                      {k: float(np.mean(v)) for k, v in per_phase.items()}, len(idx),
+                      {engine.trials[i].file: float(v)
+                       for i, v in zip(idx, per_trial, strict=True)})
 
 
 def _phases(p: Prepared, tr: SimTrace) -> list[cells.Phase]:
@@ -405,9 +412,9 @@ def _cell_excess(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
 
 
 def _systematic(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
-                ) -> dict[str, float]:
-    """:func:`gap.systematic_share` of each set's residuals (repeatability units, on its
-    first trial's instants), for sets with two or more of ``idx``."""
+                ) -> gap.Systematic:
+    """:func:`gap.systematic_gap` of the residuals of ``idx`` by set (repeatability units, on
+    each set's first trial's instants)."""
     by_set: dict[str, list[FloatArray]] = {}
     grids: dict[str, FloatArray] = {}
     for tr, i in zip(traces, idx, strict=True):
@@ -415,8 +422,9 @@ def _systematic(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
         r = (p.x - tr.x) / np.sqrt(engine.scale(i))
         grid = grids.setdefault(p.group, p.tau)
         by_set.setdefault(p.group, []).append(gap.on_grid(p.tau, r, grid))
-    return {g: round(gap.systematic_share(np.array(rs)), 4)
-            for g, rs in sorted(by_set.items()) if len(rs) >= 2}
+    o = engine.opts
+    return gap.systematic_gap({g: np.array(rs) for g, rs in sorted(by_set.items())},
+                              level=o.level, resamples=o.resamples, seed=o.seed)
 
 
 def _worst_cell(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int],
@@ -700,12 +708,26 @@ def _refit_factors(eng: _Engine, effects: dict[str, float], jac: FloatArray,
     return _Fit(point, train, eng.simulate(point, te), obj)
 
 
+@dataclass(frozen=True)
+class KnownEffect:
+    """For scoring (:func:`heldout_gap`): the held-out gaps of a model with the true effects
+    and of the factors alone, both refitted, and what the true effects' gain would pass."""
+
+    with_effect: GapSummary
+    control: GapSummary
+    #: Their systematic gaps (the unexplained verdict's second scale).
+    systematic_with_effect: gap.Systematic
+    systematic_control: gap.Systematic
+    #: The gain passes the acceptance rule's bar: its lower bound above zero at the level
+    #: corrected for the library's size, and at least :attr:`Options.min_gain`.
+    passes: bool
+
+
 def heldout_gap(folder: str | Path, effects: dict[str, float], opts: Options, tests: int = 1
-                ) -> tuple[float, float, bool]:
-    """For scoring: the held-out gap of the model with ``effects`` (the factors refitted, their
-    columns taken with the effects in), the control's (factors refitted alone), and whether
-    the effect's gain would pass the acceptance rule's bar: its lower bound above zero at the
-    level corrected for ``tests`` candidates, and at least :attr:`Options.min_gain`."""
+                ) -> KnownEffect:
+    """For scoring: the model with ``effects`` (the factors refitted, their columns taken with
+    the effects in) against the control (the factors refitted alone), held out, with the
+    acceptance bar corrected for ``tests`` candidates."""
     eng = engine_for(folder, opts)
     nominal_train = eng.simulate(Point(), eng.train)
     jac, theta0, specs = _factor_jacobian(eng, nominal_train)
@@ -713,12 +735,17 @@ def heldout_gap(folder: str | Path, effects: dict[str, float], opts: Options, te
     with_effect = _refit_factors(eng, effects, _factor_columns(eng, theta0, effects, effect_train),
                                  theta0, specs, effect_train, polished=True)
     control = _refit_factors(eng, {}, jac, theta0, specs, nominal_train, polished=True)
-    g_e = eng.trial_gaps(with_effect.test or [], eng.test).mean(axis=1)
-    g_c = eng.trial_gaps(control.test or [], eng.test).mean(axis=1)
+    te = eng.test
+    g_e = eng.trial_gaps(with_effect.test or [], te).mean(axis=1)
+    g_c = eng.trial_gaps(control.test or [], te).mean(axis=1)
     adj = 1.0 - (1.0 - opts.level) / max(1, tests)
     mean, lo, _ = gap.bootstrap_mean(g_c - g_e, level=2 * adj - 1, resamples=opts.resamples,
                                      seed=opts.seed)
-    return float(g_e.mean()), float(g_c.mean()), bool(lo > 0.0 and mean >= opts.min_gain)
+    return KnownEffect(_summary(eng, with_effect.test or [], te, opts),
+                       _summary(eng, control.test or [], te, opts),
+                       _systematic(eng, with_effect.test or [], te),
+                       _systematic(eng, control.test or [], te),
+                       bool(lo > 0.0 and mean >= opts.min_gain))
 
 
 def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
@@ -933,10 +960,13 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
         if len(same) > 1:
             ambiguous.append(same)
 
-    # Unexplained: the held-out gap stays above the repeatability, or one cell does (a
-    # departure confined to a phase and a band is diluted in the total).
+    # Unexplained: the held-out gap stays above the repeatability, or the part of it the
+    # repeats share does, or one cell does (a departure confined to a phase and a band is
+    # diluted in the total).
     worst_cell = _worst_cell(eng, final.test or [], te, opts)
+    systematic = _systematic(eng, final.test or [], te)
     unexplained = (gap_after.interval[0] > opts.unexplained_gap
+                   or systematic.interval[0] > opts.unexplained_systematic
                    or worst_cell > opts.unexplained_cell)
     unexplained_cells: list[Cell] = []
     if unexplained:
@@ -973,7 +1003,7 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
         ambiguous=ambiguous,
         not_testable=not_testable, confounded=confounded, parameter_drift=drift,
         unexplained=unexplained, unexplained_cells=unexplained_cells,
-        systematic_share=_systematic(eng, reported_control.test or [], te), literature=literature,
+        systematic_gap=systematic, literature=literature,
         runs=model.runs, wall_time=time.perf_counter() - start,
         options=_options_dict(opts), excluded_effects=sorted(set(exclude)), traces=records)
 

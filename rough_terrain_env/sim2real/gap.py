@@ -14,8 +14,12 @@ Definitions (per trial i, channel c, over the analysis window of N samples at in
   to their mean (a model that gets each trial's speed right does a little better: negative
   values), 1 means twice the mean-square residual the repeatability allows;
 - dataset gap: the mean of ``g_i`` over the trials, with a bootstrap interval over trials;
-- systematic share of a set's residuals (:func:`systematic_share`): how much of the residual
-  energy is common to the set's trials rather than trial to trial.
+- systematic gap (:func:`systematic_gap`): the mean over trials, channels and instants of
+  the residual's part common to a set's trials, squared, in the same units: the mean over
+  pairs of different trials of the product of their residuals. Independent scatter (noise,
+  nuisances) contributes nothing to it on average, whatever its size, so data with no
+  missing cause give 0 on it, where the gap itself sits below 0 (a simulation at a trial's
+  own speed follows it better than the other repeats do).
 
 Where there are no repeats (a set of one), ``s²`` falls back to the declared or estimated
 sensor noise variance, and the report says so.
@@ -122,25 +126,45 @@ def normalised_gap(data: FloatArray, sim: FloatArray, variance: FloatArray) -> F
     return np.mean(d * d / v, axis=-1) - 1.0
 
 
-def systematic_share(residuals: FloatArray) -> float:
-    """The share of a set's residual energy common to its trials: ``(sum m² - sum v / n) /
-    sum mean_i r_i²`` over channels and instants, with ``r`` the residuals of the set's n
-    trials (n x channels x time, on one grid, in repeatability units), ``m`` their mean and
-    ``v`` their variance (ddof 1) at each instant.
-
-    About 0 when the residuals are independent across trials (noise, nuisances), 1 when every
-    trial departs the same way (a cause the model lacks). The gap alone cannot tell the two
-    apart; the mean over n trials shrinks the scatter's energy n-fold and not the shared part."""
+def shared_energy(residuals: FloatArray) -> FloatArray:
+    """Per trial of one set (``residuals``: n x channels x time on one grid, in
+    repeatability units), the jackknife pseudo-value ``2 c_i - U`` of the set's U-statistic
+    ``U = sum_{i != j} <r_i r_j> / (n (n - 1))``, with ``c_i = <r_i mean_{j != i} r_j>`` and
+    ``<>`` the mean over channels and instants. Their mean is ``U``: an unbiased estimate of
+    the squared departure common to the trials when their own scatter is independent between
+    them, whatever its size; their spread is the U-statistic's (twice the products' own)."""
     r = np.asarray(residuals, dtype=np.float64)
     if r.ndim != 3 or r.shape[0] < 2:
-        raise ValueError(f"systematic_share: expected n >= 2 trials x channels x time, got "
+        raise ValueError(f"shared_energy: expected n >= 2 trials x channels x time, got "
                          f"shape {r.shape}")
-    total = float(np.mean(r * r, axis=0).sum())
-    if total <= 0.0:
-        return 0.0
-    m = r.mean(axis=0)
-    v = r.var(axis=0, ddof=1)
-    return float((np.sum(m * m) - np.sum(v) / r.shape[0]) / total)
+    n = r.shape[0]
+    others = (r.sum(axis=0)[None] - r) / (n - 1)
+    c = np.mean(r * others, axis=(1, 2))
+    return np.asarray(2.0 * c - c.mean(), dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class Systematic:
+    """The systematic gap of a dataset: the mean over its trials of :func:`shared_energy`,
+    its bootstrap interval over trials (as the gap's), and each set's value."""
+
+    value: float
+    interval: tuple[float, float]
+    per_set: dict[str, float]
+
+
+def systematic_gap(sets: dict[str, FloatArray], *, level: float = 0.95, resamples: int = 2000,
+                   seed: int = 0) -> Systematic:
+    """:class:`Systematic` of ``sets`` (name: n x channels x time residuals, as
+    :func:`shared_energy` takes them); sets of one trial say nothing about what repeats share
+    and are left out."""
+    usable = {g: r for g, r in sets.items() if len(r) >= 2}
+    if not usable:
+        raise ValueError("systematic_gap: no set with two or more trials")
+    values = {g: shared_energy(r) for g, r in usable.items()}
+    m, lo, hi = bootstrap_mean(np.concatenate(list(values.values())), level=level,
+                               resamples=resamples, seed=seed)
+    return Systematic(m, (lo, hi), {g: float(v.mean()) for g, v in values.items()})
 
 
 def bootstrap_mean(values: FloatArray, *, level: float = 0.95, resamples: int = 2000,

@@ -33,7 +33,8 @@ def verdict(result: Result) -> str:
                 "(partial candidates, perhaps stand-ins for an effect the library lacks)")
     if result.unexplained:
         return ("unexplained: no candidate effect reduces the held-out gap beyond retuning the "
-                "factors, and the gap stays above the trials' repeatability")
+                "factors, and the gap, or its part common to the repeats, stays above the trials' "
+                "repeatability")
     return ("no significant gap: the simulation is as close to the trials as their "
             "repeatability allows, after retuning the factors")
 
@@ -55,6 +56,7 @@ def format_text(result: Result) -> str:
     def g(x: GapSummary) -> str:
         return _interval(x.value, x.interval)
 
+    sg = result.systematic_gap
     lines = [f"dataset {result.dataset}: {result.trials} trials"
              + (f", {len(result.left_out)} left out" if result.left_out else ""),
              *_corrections(result),
@@ -62,14 +64,13 @@ def format_text(result: Result) -> str:
              f"  nominal model, all trials    {g(result.gap_before)}",
              f"  factors refitted, held out   {g(result.gap_control)}",
              f"  with the diagnosis, held out {g(result.gap_after)}",
+             f"  its part common to the repeats {_interval(sg.value, sg.interval)} (the "
+             f"systematic gap; sets {min(sg.per_set.values()):.2f} to "
+             f"{max(sg.per_set.values()):.2f})",
              "where (nominal residual):"]
     for c in result.localization[:5]:
         lines.append(f"  {c.share:5.1%}  {c.channel} {c.phase:13s} {c.window[0]:+.3f}.."
                      f"{c.window[1]:+.3f} s {c.band[0]:.0f}-{c.band[1]:.0f} Hz")
-    if result.systematic_share:
-        shares = list(result.systematic_share.values())
-        lines.append(f"residual common to a set's trials (refitted factors, held out): "
-                     f"{min(shares):.2f} to {max(shares):.2f} over {len(shares)} sets")
     lines.append("candidates (held-out gain over the refitted factors, interval):")
     for a in result.attribution:
         mark = "*" if a.accepted else " "
