@@ -42,6 +42,10 @@ def test_the_command_names_the_effect_and_writes_the_documented_json(
                 "not_testable", "parameter_drift", "unexplained"):
         assert key in out, key
     assert out["unexplained"] is False
+    # held-out trials: a strict part of all, each with its own gap
+    assert set(out["gap_after"]["per_trial"]) < set(out["gap_before"]["per_trial"])
+    assert len(out["gap_after"]["per_trial"]) == out["gap_after"]["trials"]
+    assert out["systematic_gap"]["interval"][0] < diagnose.Options().unexplained_systematic
     top = out["attribution"][0]
     assert top["effect"] == "constant_throttle" and top["significant"]
     assert set(top) >= {"effect", "params", "gap_reduction", "interval", "significant"}
@@ -55,7 +59,7 @@ def test_the_command_names_the_effect_and_writes_the_documented_json(
     shares = [c["share"] for c in out["localization"]]
     assert shares == sorted(shares, reverse=True) and sum(shares) <= 1.0 + 1e-9
     report = (tmp_path / "rep" / "report.md").read_text()
-    assert "constant_throttle" in report
+    assert "constant_throttle" in report and "systematic gap" in report
     figures = sorted(p.name for p in (tmp_path / "rep").glob("*.png"))
     assert figures and all(f"]({name})" in report for name in figures)
 

@@ -175,8 +175,13 @@ def write(result: Result, out: str | Path, dataset: str | Path) -> Path:
                      ("diagnosed (held out)", result.gap_after)):
         md.append(f"| {label} | {g.trials} | {_interval(g.value, g.interval)} | "
                   + " | ".join(f"{g.per_channel[c]:.3f}" for c in names) + " |")
+    sg = result.systematic_gap
     md += ["", "Gap in repeatability units: 0 means the simulation is as close to a trial as "
            "the repeated trials' own scatter allows (docs/sim2real.md).", "",
+           f"Part of the diagnosed model's held-out residual common to the repeats (the "
+           f"systematic gap, 0 when what is left differs from trial to trial): "
+           f"{_interval(sg.value, sg.interval)}; per set "
+           + ", ".join(f"{g} {v:.3f}" for g, v in sg.per_set.items()) + ".", "",
            "## Where", "", "| share | channel | phase | window (s) | band (Hz) |",
            "|---|---|---|---|---|"]
     for cell in result.localization:
