@@ -266,3 +266,21 @@ def test_out_of_library_cases_are_scored_where_their_effect_is_testable() -> Non
     # A stand-in counts as a miss, and is named apart.
     assert ol["attributed_to_lookalike"] == {"rate": 1 / 3, "n": 3}
     assert "3 testable of 5" in blind.format_text({**s, "checks": {}})
+
+
+def test_without_two_held_out_repeats_the_systematic_gap_is_not_measured(
+        tmp_path: Path) -> None:
+    from rough_terrain_env.sim2real import report
+
+    plan = tmp_path / "pairs.json"
+    plan.write_text(json.dumps({"trials": [
+        {"maneuver": "traverse", "obstacle": "bump", "speed": v, "group": f"bump-{g}"}
+        for g, v in (("low", 2.0), ("mid", 3.0)) for _ in range(2)]}))
+    out = tmp_path / "pairs"
+    twin.make(out, seed=8, experiment=str(plan))
+    r = diagnose.diagnose(out, exclude=_others())
+    # Two repeats a set: one held out of each, nothing to pair.
+    assert r.gap_after.trials == 2 and r.systematic_gap is None
+    assert r.to_dict()["systematic_gap"] is None
+    assert "not measured" in report.format_text(r)
+    assert "not measured" in report.write(r, tmp_path / "rep", out).read_text()

@@ -191,7 +191,8 @@ def score_case(seed: int, klass: str, folder: Path, truth: dict[str, Any], resul
                            if result.accepted and result.accepted[0] in s), [])
     s = CaseScore(seed, klass, true_names, list(result.accepted), list(amb),
                   bool(result.unexplained), None, None, None, None, None, None, None, wall)
-    s.systematic_gap = (result.systematic_gap.value, result.systematic_gap.interval[0])
+    if result.systematic_gap is not None:
+        s.systematic_gap = (result.systematic_gap.value, result.systematic_gap.interval[0])
     if klass == "none":
         s.false_attribution = bool(result.accepted)
     elif klass == "fault":
@@ -221,10 +222,10 @@ def score_case(seed: int, klass: str, folder: Path, truth: dict[str, Any], resul
         # gap" is the right answer. Whether a candidate with its signature would find it
         # (the in-library rule) is not the question here: the library lacks it.
         known = heldout_gap(folder, _true_effects(truth), opts, tests)
-        s.testable = bool(
-            known.control.value - known.with_effect.value > opts.unexplained_gap
-            or known.systematic_control.value - known.systematic_with_effect.value
-            > opts.unexplained_systematic)
+        shared = (known.systematic_control.value - known.systematic_with_effect.value
+                  if known.systematic_control and known.systematic_with_effect else 0.0)
+        s.testable = bool(known.control.value - known.with_effect.value > opts.unexplained_gap
+                          or shared > opts.unexplained_systematic)
         channel, band = _true_cell(truth, folder, opts)
         kept = not result.accepted and result.unexplained
         s.false_attribution = bool(result.accepted)

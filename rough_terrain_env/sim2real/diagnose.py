@@ -178,8 +178,9 @@ class Result:
     unexplained: bool
     unexplained_cells: list[Cell]
     #: The held-out residual's part common to each set's trials, of the model behind
-    #: ``gap_after`` (:func:`~rough_terrain_env.sim2real.gap.systematic_gap`).
-    systematic_gap: gap.Systematic
+    #: ``gap_after`` (:func:`~rough_terrain_env.sim2real.gap.systematic_gap`); None without
+    #: a set of two held-out repeats.
+    systematic_gap: gap.Systematic | None
     literature: dict[str, Any]
     runs: int
     wall_time: float
@@ -204,7 +205,8 @@ class Result:
             "partial": self.partial,
             "confounded": self.confounded,
             "unexplained_cells": [asdict(c) for c in self.unexplained_cells],
-            "systematic_gap": asdict(self.systematic_gap),
+            "systematic_gap": (asdict(self.systematic_gap) if self.systematic_gap is not None
+                               else None),
             "gap_control": gs(self.gap_control),
             "timing_error_ms": self.timing_error_ms,
             "repeatability": self.repeatability,
@@ -412,9 +414,9 @@ def _cell_excess(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
 
 
 def _systematic(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
-                ) -> gap.Systematic:
+                ) -> gap.Systematic | None:
     """:func:`gap.systematic_gap` of the residuals of ``idx`` by set (repeatability units, on
-    each set's first trial's instants)."""
+    each set's first trial's instants); None when no set has two of them."""
     by_set: dict[str, list[FloatArray]] = {}
     grids: dict[str, FloatArray] = {}
     for tr, i in zip(traces, idx, strict=True):
@@ -423,6 +425,8 @@ def _systematic(engine: _Engine, traces: Sequence[SimTrace], idx: Sequence[int]
         grid = grids.setdefault(p.group, p.tau)
         by_set.setdefault(p.group, []).append(gap.on_grid(p.tau, r, grid))
     o = engine.opts
+    if all(len(rs) < 2 for rs in by_set.values()):
+        return None
     return gap.systematic_gap({g: np.array(rs) for g, rs in sorted(by_set.items())},
                               level=o.level, resamples=o.resamples, seed=o.seed)
 
@@ -715,9 +719,10 @@ class KnownEffect:
 
     with_effect: GapSummary
     control: GapSummary
-    #: Their systematic gaps (the unexplained verdict's second scale).
-    systematic_with_effect: gap.Systematic
-    systematic_control: gap.Systematic
+    #: Their systematic gaps (the unexplained verdict's second scale; None without a set of
+    #: two held-out repeats).
+    systematic_with_effect: gap.Systematic | None
+    systematic_control: gap.Systematic | None
     #: The gain passes the acceptance rule's bar: its lower bound above zero at the level
     #: corrected for the library's size, and at least :attr:`Options.min_gain`.
     passes: bool
@@ -966,7 +971,8 @@ def diagnose(folder: str | Path, *, exclude: Iterable[str] = (),
     worst_cell = _worst_cell(eng, final.test or [], te, opts)
     systematic = _systematic(eng, final.test or [], te)
     unexplained = (gap_after.interval[0] > opts.unexplained_gap
-                   or systematic.interval[0] > opts.unexplained_systematic
+                   or (systematic is not None
+                       and systematic.interval[0] > opts.unexplained_systematic)
                    or worst_cell > opts.unexplained_cell)
     unexplained_cells: list[Cell] = []
     if unexplained:

@@ -18,8 +18,9 @@ Definitions (per trial i, channel c, over the analysis window of N samples at in
   the residual's part common to a set's trials, squared, in the same units: the mean over
   pairs of different trials of the product of their residuals. Independent scatter (noise,
   nuisances) contributes nothing to it on average, whatever its size, so data with no
-  missing cause give 0 on it, where the gap itself sits below 0 (a simulation at a trial's
-  own speed follows it better than the other repeats do).
+  missing cause give about 0 on it (a little above: what the refitted factors leave of the
+  robot's own departure from its nominal parameters), where the gap itself sits below 0 (a
+  simulation at a trial's own speed follows it better than the other repeats do).
 
 Where there are no repeats (a set of one), ``s²`` falls back to the declared or estimated
 sensor noise variance, and the report says so.
@@ -132,7 +133,8 @@ def shared_energy(residuals: FloatArray) -> FloatArray:
     ``U = sum_{i != j} <r_i r_j> / (n (n - 1))``, with ``c_i = <r_i mean_{j != i} r_j>`` and
     ``<>`` the mean over channels and instants. Their mean is ``U``: an unbiased estimate of
     the squared departure common to the trials when their own scatter is independent between
-    them, whatever its size; their spread is the U-statistic's (twice the products' own)."""
+    them, whatever its size; a bootstrap over them gives its interval (the pseudo-values
+    carry the U-statistic's variance, the ``c_i`` alone a quarter of it)."""
     r = np.asarray(residuals, dtype=np.float64)
     if r.ndim != 3 or r.shape[0] < 2:
         raise ValueError(f"shared_energy: expected n >= 2 trials x channels x time, got "

@@ -64,9 +64,10 @@ def format_text(result: Result) -> str:
              f"  nominal model, all trials    {g(result.gap_before)}",
              f"  factors refitted, held out   {g(result.gap_control)}",
              f"  with the diagnosis, held out {g(result.gap_after)}",
-             f"  its part common to the repeats {_interval(sg.value, sg.interval)} (the "
-             f"systematic gap; sets {min(sg.per_set.values()):.2f} to "
-             f"{max(sg.per_set.values()):.2f})",
+             "  its part common to the repeats " + (
+                 f"{_interval(sg.value, sg.interval)} (the systematic gap; sets "
+                 f"{min(sg.per_set.values()):.2f} to {max(sg.per_set.values()):.2f})"
+                 if sg is not None else "not measured (no set has two held-out repeats)"),
              "where (nominal residual):"]
     for c in result.localization[:5]:
         lines.append(f"  {c.share:5.1%}  {c.channel} {c.phase:13s} {c.window[0]:+.3f}.."
@@ -178,10 +179,12 @@ def write(result: Result, out: str | Path, dataset: str | Path) -> Path:
     sg = result.systematic_gap
     md += ["", "Gap in repeatability units: 0 means the simulation is as close to a trial as "
            "the repeated trials' own scatter allows (docs/sim2real.md).", "",
-           f"Part of the diagnosed model's held-out residual common to the repeats (the "
-           f"systematic gap, 0 when what is left differs from trial to trial): "
-           f"{_interval(sg.value, sg.interval)}; per set "
-           + ", ".join(f"{g} {v:.3f}" for g, v in sg.per_set.items()) + ".", "",
+           "Part of the diagnosed model's held-out residual common to the repeats (the "
+           "systematic gap, 0 when what is left differs from trial to trial): " + (
+               f"{_interval(sg.value, sg.interval)}; per set "
+               + ", ".join(f"{g} {v:.3f}" for g, v in sg.per_set.items())
+               if sg is not None else "not measured, no set has two held-out repeats") + ".",
+           "",
            "## Where", "", "| share | channel | phase | window (s) | band (Hz) |",
            "|---|---|---|---|---|"]
     for cell in result.localization:
