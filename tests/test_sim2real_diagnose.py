@@ -252,6 +252,7 @@ def test_out_of_library_cases_are_scored_where_their_effect_is_testable() -> Non
         s = blind.CaseScore(1, "out_of_library", ["x"], accepted, [], unexplained, None, None,
                             None, None, testable, right, bool(accepted), 1.0)
         s.lookalike = lookalike
+        s.candidate_testable = testable or lookalike is True
         return s
 
     s = blind.summarise([case(True, [], True, True), case(True, ["y"], False, False, True),
@@ -265,6 +266,7 @@ def test_out_of_library_cases_are_scored_where_their_effect_is_testable() -> Non
     assert ol["attributed_not_testable"] == {"rate": 0.5, "n": 2}
     # A stand-in counts as a miss, and is named apart.
     assert ol["attributed_to_lookalike"] == {"rate": 1 / 3, "n": 3}
+    assert ol["kept_unexplained_candidate_testable"] == {"rate": 0.25, "n": 4}
     assert "3 testable of 5" in blind.format_text({**s, "checks": {}})
 
 

@@ -152,6 +152,9 @@ class CaseScore:
     #: closely as the true effect does (their per-trial gaps' paired difference is not
     #: significantly above 0): a stand-in these data cannot tell from the cause.
     lookalike: bool | None = None
+    #: Out of library: a candidate for the left-out effect would pass the acceptance bar
+    #: (the in-library class's testability; the rule for this class until 2026-12-25).
+    candidate_testable: bool | None = None
 
 
 def _true_effects(truth: dict[str, Any]) -> dict[str, float]:
@@ -222,6 +225,7 @@ def score_case(seed: int, klass: str, folder: Path, truth: dict[str, Any], resul
         # gap" is the right answer. Whether a candidate with its signature would find it
         # (the in-library rule) is not the question here: the library lacks it.
         known = heldout_gap(folder, _true_effects(truth), opts, tests)
+        s.candidate_testable = known.passes
         shared = (known.systematic_control.value - known.systematic_with_effect.value
                   if known.systematic_control and known.systematic_with_effect else 0.0)
         s.testable = bool(known.control.value - known.with_effect.value > opts.unexplained_gap
@@ -283,7 +287,10 @@ def summarise(scores: Sequence[CaseScore]) -> dict[str, Any]:
                                            for s in by["out_of_library"]]),
             "attributed_not_testable": _rate([bool(s.accepted) for s in by["out_of_library"]
                                               if s.testable is False]),
-            "attributed_to_lookalike": _rate([s.lookalike is True for s in ool_testable])},
+            "attributed_to_lookalike": _rate([s.lookalike is True for s in ool_testable]),
+            "kept_unexplained_candidate_testable": _rate(
+                [(not s.accepted) and s.unexplained for s in by["out_of_library"]
+                 if s.candidate_testable])},
         "fault": {"attributed_to_physical": _rate([s.false_attribution for s in by["fault"]])},
         "targets": {"false_attribution_max": 0.05, "top1_min": 0.9, "in_ambiguity_min": 0.98,
                     "param_error_max": 0.15, "shrinkage_min": 0.8,
@@ -423,7 +430,8 @@ def format_text(summary: dict[str, Any]) -> str:
         f"{r(ol['kept_unexplained'])} (80 %), right cells {r(ol['right_cells'])} (80 %); "
         f"of the testable, attributed to a stand-in that follows the trials as the cause does "
         f"{r(ol['attributed_to_lookalike'])}; of all, kept unexplained "
-        f"{r(ol['kept_unexplained_all'])}; attributed where not testable "
+        f"{r(ol['kept_unexplained_all'])}, where a candidate for the effect would pass "
+        f"{r(ol['kept_unexplained_candidate_testable'])}; attributed where not testable "
         f"{r(ol['attributed_not_testable'])}",
         *([f"  {len(summary['errors'])} cases the diagnosis could not finish: "
             + "; ".join(f"{e['class']} {e['seed']}: {e['error']}" for e in summary["errors"])]
